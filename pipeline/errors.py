@@ -1,7 +1,8 @@
 """One small exception hierarchy for the pipeline; each message says what to do about it."""
 from __future__ import annotations
 
-__all__ = ["PipelineError", "DemonstrationError", "LearningError", "ReachabilityError"]
+__all__ = ["PipelineError", "DemonstrationError", "LearningError", "ReachabilityError", "PlanningError",
+           "RetimingError", "ExecutionError"]
 
 
 class PipelineError(RuntimeError):
@@ -18,3 +19,15 @@ class LearningError(PipelineError):
 
 class ReachabilityError(LearningError):
     """A learned guiding TSR's core is out of the robot's reach."""
+
+
+class PlanningError(PipelineError):
+    """The planning problem cannot be set up (no IK solution for the start or goal) or planning failed."""
+
+
+class RetimingError(PipelineError):
+    """Time-parametrization of a path failed or violated the limits."""
+
+
+class ExecutionError(PipelineError):
+    """Running the trajectory in physics failed."""

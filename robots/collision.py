@@ -229,15 +229,36 @@ class PyBulletArmChecker:
                     out.append(Contact(self._name(cp[1], cp[3]), self._name(cp[2], cp[4]), -cp[8], cp[5]))
         return out
 
-    def in_collision(self, q: np.ndarray) -> bool:
+    def in_collision(self, q: np.ndarray, tol_m: float | None = None) -> bool:
+        """Any contact deeper than ``tol_m`` (default the checker's ``penetration_tol_m``) at q. Planners
+        pass a stricter tolerance than the validator's, so that two samplings of the same edge at the same
+        resolution do not disagree about a grazing contact."""
         self.n_checks += 1
         self.set_configuration(q)
         pb.performCollisionDetection(physicsClientId=self.client)
+        lim = -(self.tol if tol_m is None else tol_m)
         for b in self._watched:
             for cp in pb.getContactPoints(bodyA=b, physicsClientId=self.client):
-                if cp[8] < -self.tol and cp[2] in self._others:
+                if cp[8] < lim and cp[2] in self._others:
                     return True
         return False
+
+    def clearance(self, q: np.ndarray, max_m: float) -> float:
+        """Distance (m) from the arm links and the attached object to the environment bodies at q, capped
+        at ``max_m`` (<= 0 when touching). Self-distances are not included. For conservative advancement
+        along edges: a motion that moves no point by more than this cannot reach the environment."""
+        self.set_configuration(q)
+        c, body, arm = self.client, self.robot.body, self._arm
+        d = max_m
+        for e in self.env_bodies:
+            for cp in pb.getClosestPoints(body, e, max_m, physicsClientId=c):
+                if cp[3] in arm and cp[8] < d:
+                    d = cp[8]
+            if self.attached is not None:
+                for cp in pb.getClosestPoints(self.attached, e, max_m, physicsClientId=c):
+                    if cp[8] < d:
+                        d = cp[8]
+        return d
 
     def _name(self, body: int, link: int) -> str:
         if body == self.robot.body:

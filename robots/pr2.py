@@ -259,7 +259,11 @@ class PR2ArmModel:
         self.chain = chain
         self.T_world_base = np.asarray(T_world_base, dtype=float)
         self._R = self.T_world_base[:3, :3]
-        self.lower, self.upper, self.continuous = chain.lower, chain.upper, chain.continuous
+        self.continuous = chain.continuous
+        # continuous joints (forearm and wrist roll) get two turns, so that a planner never meets an artificial
+        # limit at +-pi while turning the wrist; the executed joint takes any angle
+        self.lower = np.where(chain.continuous, -2 * np.pi, chain.lower)
+        self.upper = np.where(chain.continuous, 2 * np.pi, chain.upper)
         self.velocity_limits = chain.velocity_limits
 
     def fk(self, q: np.ndarray) -> np.ndarray:

@@ -181,7 +181,7 @@ def test_cbirrt_keeps_a_constraint_on_every_node():
     prob = problem(qa, qb, [band])
     res = cbirrt(prob, np.random.default_rng(3), CBiRRTConfig(step_rad=0.05, timeout_s=60))
     assert res.status == "success", res.reason
-    assert res.stats["projections"] > 0
+    assert res.stats["counts"]["projection"] > 0
     assert all(band.distance(object_pose(prob, q)) <= 1e-3 for q in res.path)
 
 

@@ -1,130 +1,195 @@
-"""Constrained bidirectional RRT (CBiRRT, Berenson et al. 2009), core version.
+"""Constrained bidirectional RRT (CBiRRT, Berenson, Srinivasa, Ferguson & Kuffner 2009; IJRR 2011).
 
-RRT-Connect in joint space whose extension steps toward the target and projects each new configuration
+RRT-Connect in joint space whose extensions step toward the target and project every new configuration
 onto the active TSR constraints (:func:`project`); a projection that moves more than two steps, or an
-extension that stops making progress, ends the extension. Edges are checked so that no object point moves
-more than half the tightest clearance between checks. Deterministic for a given generator.
-Still to come (the planning issue): the guiding-TSR chain, goal sampling during the search, shortcutting.
+extension that stops making progress, ends the extension. Both trees may have several roots (several start
+or goal configurations), and a goal sampler may add goal roots during the search. Edges are checked by
+:class:`EdgeChecker` (no object point moves more than half the tightest clearance between checks near
+obstacles). Deterministic for a given generator.
 """
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Callable, Sequence
 
 import numpy as np
 
-from .problem import PlanningProblem
+from .edges import EdgeChecker, PlanStats
+from .problem import PlanningProblem, object_pose
 from .projection import ProjectionConfig, project
-from .validation import edge_steps
 
-__all__ = ["CBiRRTConfig", "PlanResult", "cbirrt"]
+__all__ = ["CBiRRTConfig", "PlanResult", "Tree", "constrained_extend", "connect_trees", "cbirrt"]
 
 
 @dataclass(frozen=True)
 class CBiRRTConfig:
-    step_rad: float = 0.08
-    max_iters: int = 20000
+    """``step_rad``: extension step (joint-space norm); ``goal_sample_prob``: chance per iteration of
+    asking the goal sampler for a new goal root; ``tsr_sample_prob``: chance that a random configuration
+    comes from an object pose sampled in the active guiding TSR (guided planners only);
+    ``bridge_sigma_rad``: spread of the bridge test's second sample; ``coarse_m``: largest motion of any
+    point between two collision checks far from obstacles; ``shortcut_iters``: constrained shortcut trials."""
+
+    step_rad: float = 0.1
+    max_iters: int = 1_000_000
     timeout_s: float = 60.0
-    projection: ProjectionConfig = ProjectionConfig()
+    goal_sample_prob: float = 0.05
+    tsr_sample_prob: float = 0.3
+    bridge_sigma_rad: float = 0.25
+    coarse_m: float = 0.02
+    shortcut_iters: int = 20
+    task_space_in_tsr: bool = True  # bounded guiding stages grow in the object's pose space (task_space.py)
+    ts_max_rot_rad: float = 0.15  # task-space targets rotate at most this far from their nearest node
+    exit_clearance_m: float = 0.003  # hand-over to/from a free segment: the object at least this clear
+    target_clearance_frac: float = 0.3  # other stage targets: at least this fraction of the tightest clearance
+    # tighter than the validation's 1e-3: joint-space interpolation between nodes drifts a little
+    projection: ProjectionConfig = ProjectionConfig(tol=3e-4)
 
 
 @dataclass(frozen=True)
 class PlanResult:
-    """``status`` is "success" or "failure"; ``path`` (N, dof) or None; ``reason`` on failure."""
+    """``status`` is "success", "failure" or "not_applicable"; ``path`` (N, dof) or None; ``reason`` on
+    failure. ``edge_constraints`` (N-1 tuples of TSRs) are the constraints each edge was planned with."""
 
     status: str
     path: np.ndarray | None
     time_s: float
     stats: dict = field(default_factory=dict)
     reason: str = ""
+    edge_constraints: tuple | None = None
+    method: str = ""
 
 
-class _Tree:
-    def __init__(self, q0: np.ndarray):
-        self.Q = [np.asarray(q0, dtype=float)]
-        self.parent = [-1]
+class Tree:
+    """Configurations with parent links; a root has parent -1."""
+
+    def __init__(self, roots: Sequence[np.ndarray]):
+        self.Q: list[np.ndarray] = []
+        self.parent: list[int] = []
         self._arr = None
+        for r in roots:
+            self.add(np.asarray(r, dtype=float), -1)
 
-    def add(self, q, parent):
+    def add(self, q: np.ndarray, parent: int) -> int:
         self.Q.append(q)
         self.parent.append(parent)
-        self._arr = None
         return len(self.Q) - 1
 
-    def nearest(self, q):
+    def nearest(self, q: np.ndarray) -> int:
         if self._arr is None or len(self._arr) != len(self.Q):
-            self._arr = np.array(self.Q)
+            n = len(self.Q)
+            if self._arr is None or n > len(self._arr) * 2 or n < len(self._arr):
+                self._arr = np.array(self.Q)
+            else:
+                self._arr = np.vstack([self._arr, np.array(self.Q[len(self._arr):])])
         return int(np.argmin(np.sum((self._arr - q) ** 2, axis=1)))
 
-    def path_to(self, i):
+    def path_to(self, i: int) -> list[np.ndarray]:
         out = []
         while i != -1:
             out.append(self.Q[i])
             i = self.parent[i]
         return out[::-1]
 
-
-def _edge_free(problem, q0, q1, stats) -> bool:
-    n = edge_steps(problem, q0, q1, problem.clearance_m / 2)
-    for k in range(1, n + 1):
-        stats["collision_checks"] += 1
-        if problem.checker.in_collision(q0 + (q1 - q0) * (k / n)):
-            return False
-    return True
+    def __len__(self) -> int:
+        return len(self.Q)
 
 
-def _extend(problem, tree: _Tree, q_target, cfg: CBiRRTConfig, stats, connect: bool) -> tuple[int, bool]:
-    """Constrained extension from the nearest node toward q_target (one step, or until stuck if connect).
-    Returns (index of the last node added or the nearest, reached)."""
-    i = tree.nearest(q_target)
+def constrained_extend(problem: PlanningProblem, edges: EdgeChecker, tree: Tree, i: int, q_target: np.ndarray,
+                       cons: tuple, cfg: CBiRRTConfig, connect: bool) -> tuple[int, bool]:
+    """From node i toward q_target: one step (or, with ``connect``, until reached or stuck), each new
+    configuration projected onto ``cons`` and its edge checked. Returns (last node, reached)."""
+    st = edges.stats
     q = tree.Q[i]
-    cons = problem.constraints
     while True:
         d = q_target - q
-        dist = np.linalg.norm(d)
+        dist = float(np.linalg.norm(d))
         if dist < 1e-6:
             return i, True
         q_new = q_target.copy() if dist <= cfg.step_rad else q + d * (cfg.step_rad / dist)
         if cons:
-            stats["projections"] += 1
-            qp = project(problem, q_new, cons, cfg.projection)
-            if qp is None or np.linalg.norm(qp - q_new) > 2 * cfg.step_rad:
+            # the straight joint line between two projected nodes drifts off the constraint: halve the step
+            # until the midpoint stays within half the tolerance (the validator checks every point)
+            for _ in range(4):
+                with st.timed("projection"):
+                    qp = project(problem, q_new, cons, cfg.projection)
+                if qp is None or np.linalg.norm(qp - q_new) > 2 * cfg.step_rad:
+                    return i, False
+                T_mid = object_pose(problem, (q + qp) / 2)
+                if max(c.distance(T_mid) for c in cons) <= 0.5 * problem.constraint_tol:
+                    break
+                q_new = q + (qp - q) / 2
+            else:
                 return i, False
             q_new = qp
-        if np.linalg.norm(q_target - q_new) >= dist - 1e-9 and np.linalg.norm(q_new - q) < 1e-9:
-            return i, False  # no progress
-        if not _edge_free(problem, q, q_new, stats):
+        if float(np.linalg.norm(q_target - q_new)) >= dist - 1e-6:
+            return i, False  # the projection undid the step: no progress
+        if not edges.free(q, q_new):
             return i, False
         i = tree.add(q_new, i)
         q = q_new
-        if np.linalg.norm(q_target - q) < 1e-6:
+        if float(np.linalg.norm(q_target - q)) < 1e-6:
             return i, True
         if not connect:
             return i, False
 
 
-def cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRRTConfig = CBiRRTConfig()) -> PlanResult:
-    t0 = time.perf_counter()
-    stats = {"iterations": 0, "collision_checks": 0, "projections": 0}
-    R = problem.robot
-    A, B = _Tree(problem.q_start), _Tree(problem.q_goals[0])
-    for g in problem.q_goals[1:]:
-        B.add(np.asarray(g, dtype=float), -1)
-    a_is_start = True
-    for it in range(cfg.max_iters):
-        stats["iterations"] = it + 1
-        if time.perf_counter() - t0 > cfg.timeout_s:
-            break
-        q_rand = rng.uniform(R.lower, R.upper)
-        ia, _ = _extend(problem, A, q_rand, cfg, stats, connect=False)
-        ib, reached = _extend(problem, B, A.Q[ia], cfg, stats, connect=True)
+def connect_trees(problem: PlanningProblem, edges: EdgeChecker, starts: Sequence[np.ndarray],
+                  goals: Sequence[np.ndarray], cons: tuple, cfg: CBiRRTConfig, rng: np.random.Generator,
+                  deadline: float, sample: Callable[[np.random.Generator, Tree], np.ndarray | None],
+                  goal_sampler: Callable[[np.random.Generator, Tree], np.ndarray | None] | None = None,
+                  ) -> tuple[list[np.ndarray] | None, dict]:
+    """The CBiRRT loop between a start tree and a goal tree (both may have several roots, the goal sampler
+    adds goal roots while searching). Returns (path from a start root to a goal root, info)."""
+    st = edges.stats
+    S, G = Tree(starts), Tree(goals)
+    A, B, a_is_start = S, G, True
+    it = 0
+    while it < cfg.max_iters and time.perf_counter() < deadline:
+        it += 1
+        if goal_sampler is not None and (len(G) == 0 or rng.random() < cfg.goal_sample_prob):
+            with st.timed("goal_sampling"):
+                g = goal_sampler(rng, S)
+            if g is not None:
+                G.add(np.asarray(g, dtype=float), -1)
+        if len(G) == 0:
+            continue
+        with st.timed("sampling"):
+            q_rand = sample(rng, A)
+        if q_rand is None:
+            continue
+        with st.timed("tree_nearest"):
+            ia = A.nearest(q_rand)
+        ia, _ = constrained_extend(problem, edges, A, ia, q_rand, cons, cfg, connect=True)
+        with st.timed("tree_nearest"):
+            ib = B.nearest(A.Q[ia])
+        ib, reached = constrained_extend(problem, edges, B, ib, A.Q[ia], cons, cfg, connect=True)
         if reached:
             pa, pb = A.path_to(ia), B.path_to(ib)
-            path = np.array(pa + pb[::-1][1:]) if a_is_start else np.array(pb + pa[::-1][1:])
-            stats.update(tree_sizes=[len(A.Q), len(B.Q)])
-            return PlanResult("success", path, time.perf_counter() - t0, stats)
-        A, B = B, A
-        a_is_start = not a_is_start
-    stats.update(tree_sizes=[len(A.Q), len(B.Q)])
-    return PlanResult("failure", None, time.perf_counter() - t0, stats,
-                      f"no connection within {stats['iterations']} iterations / {cfg.timeout_s:.0f} s")
+            path = pa + pb[::-1][1:] if a_is_start else pb + pa[::-1][1:]
+            return path, {"iterations": it, "tree_sizes": [len(S), len(G)]}
+        A, B, a_is_start = B, A, not a_is_start
+    return None, {"iterations": it, "tree_sizes": [len(S), len(G)]}
+
+
+def uniform_sampler(problem: PlanningProblem):
+    lo, hi = problem.robot.lower, problem.robot.upper
+    return lambda rng, tree: rng.uniform(lo, hi)
+
+
+def cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRRTConfig = CBiRRTConfig(),
+           constraints: tuple | None = None) -> PlanResult:
+    """Plain CBiRRT from ``problem.q_start`` to any of ``problem.q_goals`` under ``constraints`` (default:
+    the problem's constraints), with uniform random configurations."""
+    t0 = time.perf_counter()
+    stats = PlanStats()
+    edges = EdgeChecker(problem, coarse_m=cfg.coarse_m, stats=stats)
+    cons = problem.constraints if constraints is None else tuple(constraints)
+    path, info = connect_trees(problem, edges, [problem.q_start], list(problem.q_goals), cons, cfg, rng,
+                               t0 + cfg.timeout_s, uniform_sampler(problem))
+    stats_d = {**info, **stats.to_dict()}
+    if path is None:
+        return PlanResult("failure", None, time.perf_counter() - t0, stats_d,
+                          f"no connection within {info['iterations']} iterations / {cfg.timeout_s:.0f} s")
+    return PlanResult("success", np.array(path), time.perf_counter() - t0, stats_d,
+                      edge_constraints=tuple([cons] * (len(path) - 1)))

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol, Sequence, runtime_checkable
+from typing import Callable, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
@@ -31,7 +31,8 @@ class PlanningProblem:
 
     ``constraints`` are world-frame TSRs on the object pose that must hold on the whole path (the pose
     constraint); ``guiding`` the ordered chain of guiding TSRs (world frame, None = free segment).
-    ``object_radius_m`` bounds the distance of any object point from the object origin."""
+    ``object_radius_m`` bounds the distance of any object point from the object origin. ``ik`` and
+    ``sample_goal`` let planners make new configurations (goal roots, configurations in a guiding TSR)."""
 
     robot: RobotModel
     checker: object  # robots.collision.CollisionChecker
@@ -43,6 +44,9 @@ class PlanningProblem:
     constraints: tuple = ()
     guiding: tuple = ()
     constraint_tol: float = 1e-3
+    ik: Callable | None = None  # ik(T_world_tool, rng, q_seed) -> q (dof,) or None
+    sample_goal: Callable | None = None  # sample_goal(rng) -> a new collision-free goal configuration or None
+    requirement: Callable | None = None  # requirement(T_world_object) -> bool: the task's hard requirement
     extra: dict = field(default_factory=dict)
 
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mocap_io.transforms import make_pose, matrix_to_rotvec, rpy_to_matrix
-from ..tsr import TSR, closest_rpy
+from ..tsr import TSR, TSRSet, closest_rpy
 
 __all__ = ["ProjectionConfig", "nearest_in_bounds", "project"]
 
@@ -22,7 +22,10 @@ class ProjectionConfig:
 
 def nearest_in_bounds(tsr: TSR, T: np.ndarray) -> np.ndarray:
     """The pose with T's coordinates moved into the TSR's bounds, the angles taken in the equivalent rpy
-    triple closest to the bounds (the same choice as :meth:`TSR.displacement`)."""
+    triple closest to the bounds (the same choice as :meth:`TSR.displacement`). For a :class:`TSRSet`, the
+    nearest in-bounds pose of its nearest member."""
+    if isinstance(tsr, TSRSet):
+        tsr = min(tsr.members, key=lambda m: m.distance(T))
     Tw = tsr.to_w(T)
     p = np.clip(Tw[:3, 3], tsr.Bw[:3, 0], tsr.Bw[:3, 1])
     rpy, d = closest_rpy(Tw[:3, :3], tsr.Bw)

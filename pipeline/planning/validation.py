@@ -15,10 +15,19 @@ from .problem import PlanningProblem, object_pose
 __all__ = ["lever_arms", "edge_steps", "ValidationReport", "validate_path"]
 
 
+LINK_REACH_M = 0.10  # the gripper's points lie within this of the tool frame, beyond the joint-tool distance
+
+
 def lever_arms(problem: PlanningProblem, q: np.ndarray) -> np.ndarray:
-    """(dof,) upper bounds on the distance of any object point from each joint's origin at q (metres)."""
-    o = object_pose(problem, q)[:3, 3]
-    return np.linalg.norm(problem.robot.joint_origins(q) - o, axis=1) + problem.object_radius_m
+    """(dof,) upper bounds on the distance from each joint's origin at q to any point of the held object
+    (its origin's distance plus its radius) or of the links downstream of the joint (the tool's distance
+    plus :data:`LINK_REACH_M`), in metres."""
+    T_tool = problem.robot.fk(q)
+    o = (T_tool @ problem.T_tool_object)[:3, 3]
+    J = problem.robot.joint_origins(q)
+    r_obj = np.linalg.norm(J - o, axis=1) + problem.object_radius_m
+    r_link = np.linalg.norm(J - T_tool[:3, 3], axis=1) + LINK_REACH_M
+    return np.maximum(r_obj, r_link)
 
 
 def edge_steps(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray, resolution_m: float) -> int:
@@ -42,12 +51,18 @@ class ValidationReport:
 
 
 def validate_path(problem: PlanningProblem, path: np.ndarray, constraints=None, requirement=None,
-                  start_tol_m: float = 1e-3, start_tol_rad: float = 1e-2) -> ValidationReport:
+                  start_tol_m: float = 1e-3, start_tol_rad: float = 1e-2, edge_constraints=None) -> ValidationReport:
     """Re-check a joint path (N, dof) densely and independently of the planner: joint limits, collisions
-    at a resolution of half the clearance, every constraint TSR at every check, the task's own hard
-    requirement (``requirement(T_world_object) -> bool``), and start/goal reached."""
+    at a resolution of half the clearance (every arm and object point, by the lever-arm bound), every
+    constraint TSR at every check (``edge_constraints``: one tuple per edge, the constraints that edge was
+    planned with; else ``constraints``, default the problem's), the task's own hard requirement
+    (``requirement(T_world_object) -> bool``, default the problem's), and start/goal reached."""
     path = np.asarray(path, dtype=float)
     cons = problem.constraints if constraints is None else constraints
+    if requirement is None:
+        requirement = problem.requirement
+    if edge_constraints is not None and len(edge_constraints) != len(path) - 1:
+        raise ValueError(f"edge_constraints has {len(edge_constraints)} entries for {len(path) - 1} edges")
     R = problem.robot
     if path.ndim != 2 or len(path) < 2:
         return ValidationReport(False, "the path needs at least two configurations")
@@ -71,6 +86,8 @@ def validate_path(problem: PlanningProblem, path: np.ndarray, constraints=None, 
     res = problem.clearance_m / 2
     n_checks, worst = 0, 0.0
     for i in range(len(path) - 1):
+        if edge_constraints is not None:
+            cons = edge_constraints[i]
         n = edge_steps(problem, path[i], path[i + 1], res)
         for k in range(n + (1 if i == len(path) - 2 else 0)):
             q = path[i] + (path[i + 1] - path[i]) * (k / n)

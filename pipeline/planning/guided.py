@@ -1,0 +1,269 @@
+"""CBiRRT guided by the learned TSR chain (Li & Berenson 2016, Section 4.4 used by the planner), the
+bridge-test sampler of the paper's planner 2, and shortcutting that keeps every constraint.
+
+The chain. The guiding TSRs are ordered along the demonstration; segment i's TSR holds from the moment the
+object enters it until a configuration in segment i+1's TSR is reached (sampled like a goal: an object
+pose in the next TSR, preferably in the overlap of the two, IK'd from a node of the tree, projected onto
+the stage's constraints). While crossing from TSR i to TSR i+1 the active constraint is their union, so
+the path never leaves the demonstrated corridor, even when the two boxes (each in its own RVD frame)
+barely overlap. A free segment (None) constrains nothing but the pose constraint. Where the chain hands over to or from
+a free segment, the target samples in the bounded TSR must also be clear of the scene (by
+``exit_clearance_m``): a free-space planner cannot start from, or aim at, a nut still on its stud.
+The last stage ends at the task's goal configurations, and new goal configurations keep being sampled.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..tsr import TSRSet
+from .cbirrt import CBiRRTConfig, PlanResult, Tree, connect_trees, constrained_extend, uniform_sampler
+from .edges import EdgeChecker, PlanStats
+from .problem import PlanningProblem, object_pose
+from .projection import project
+from .task_space import PoseTree, _local_rotation, connect_trees_ts, ts_extend
+
+__all__ = ["Stage", "chain_stages", "guided_cbirrt", "shortcut", "bridge_sampler", "path_length"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One leg of the chain: plan under ``cons`` until a configuration whose object pose is in ``target``
+    (None: the task's goal configurations); ``prefer`` is the region the target samples should also be in
+    (the overlap with the current segment's TSR). ``segment`` indexes the guiding TSRs."""
+
+    segment: int
+    cons: tuple
+    target: object | None = None
+    prefer: object | None = None
+    region: object | None = None  # the guiding region of this stage (a TSR or a union), None when free
+    exit_clearance: bool = False  # target samples must be clear of the scene (the hand-over to/from a free segment)
+    toward_goal: bool = False  # target rotations near the goal's (no free segment left to turn the object in)
+
+    @property
+    def name(self) -> str:
+        return f"segment {self.segment}" + ("" if self.target is None else f" -> {self.segment + 1}")
+
+
+def chain_stages(guiding, pose: tuple) -> list[Stage]:
+    """The stages of the chain for the ordered guiding TSRs (world frame, None = free) and the pose
+    constraints ``pose`` that hold everywhere."""
+    g = list(guiding)
+    if not g:
+        return [Stage(0, tuple(pose))]
+    out = []
+    for i, t in enumerate(g):
+        tg = all(x is not None for x in g[i + 1:])
+        if i == len(g) - 1:
+            out.append(Stage(i, tuple(pose) + ((t,) if t is not None else ()), region=t))
+        elif t is None and g[i + 1] is None:
+            continue
+        elif t is None:
+            out.append(Stage(i, tuple(pose), target=g[i + 1], exit_clearance=True, toward_goal=tg))
+        elif g[i + 1] is None:
+            # leave TSR i where the object is clear of the scene: the free segment's planner starts there
+            out.append(Stage(i, tuple(pose) + (t,), target=t, region=t, exit_clearance=True))
+        else:
+            u = TSRSet((t, g[i + 1]))
+            out.append(Stage(i, tuple(pose) + (u,), target=g[i + 1], prefer=t, region=u, toward_goal=tg))
+    return out
+
+
+def path_length(path) -> float:
+    P = np.asarray(path)
+    return float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))) if len(P) > 1 else 0.0
+
+
+def shortcut(problem: PlanningProblem, edges: EdgeChecker, path: list, cons: tuple, cfg: CBiRRTConfig,
+             rng: np.random.Generator, deadline: float, task_space: bool = False) -> list:
+    """Random shortcuts that keep the constraints: the constrained extension (projection and edge checks;
+    in the task space with ``task_space``, as the stage was planned) is re-run from path[i] toward
+    path[j]; the detour is replaced when the extension reaches path[j] exactly and is shorter in joint
+    space."""
+    path = list(path)
+    for _ in range(cfg.shortcut_iters):
+        if len(path) < 3 or time.perf_counter() > deadline:
+            break
+        i, j = sorted(rng.choice(len(path), 2, replace=False).tolist())
+        if j - i < 2:
+            continue
+        with edges.stats.timed("shortcut"):
+            if task_space:
+                tree = PoseTree(problem, [path[i]])
+                k, reached = ts_extend(problem, edges, tree, 0, object_pose(problem, path[j]), path[j], cons, cfg,
+                                       connect=True)
+            else:
+                tree = Tree([path[i]])
+                k, reached = constrained_extend(problem, edges, tree, 0, path[j], cons, cfg, connect=True)
+        if reached:
+            new = tree.path_to(k)
+            if np.array_equal(new[-1], path[j]) and path_length(new) < path_length(path[i:j + 1]) - 1e-9:
+                path = path[:i] + new + path[j + 1:]
+    return path
+
+
+def bridge_sampler(problem: PlanningProblem, edges: EdgeChecker, cfg: CBiRRTConfig, uniform_share: float = 0.5,
+                   tries: int = 10):
+    """Hsu et al. 2003's bridge test mixed with uniform samples: q1 in collision, q2 ~ N(q1, sigma) in
+    collision, their midpoint free -> a sample in a narrow passage."""
+    lo, hi = problem.robot.lower, problem.robot.upper
+
+    def sample(rng, tree):
+        if rng.random() < uniform_share:
+            return rng.uniform(lo, hi)
+        for _ in range(tries):
+            q1 = rng.uniform(lo, hi)
+            if not edges.in_collision(q1):
+                continue
+            q2 = np.clip(q1 + rng.normal(0.0, cfg.bridge_sigma_rad, len(q1)), lo, hi)
+            if not edges.in_collision(q2):
+                continue
+            qm = (q1 + q2) / 2
+            if not edges.in_collision(qm):
+                edges.stats.counts["bridge_samples"] += 1
+                return qm
+        return None
+
+    return sample
+
+
+def _region_sampler(problem: PlanningProblem, edges: EdgeChecker, target, prefer, cons: tuple, cfg: CBiRRTConfig,
+                    check: bool = True, min_clearance_m: float = 0.0, toward_goal: bool = False):
+    """Configurations whose object pose is in ``target`` (preferably also in ``prefer``): an object pose
+    sampled there, its rotation brought near a reference (the goal's with ``toward_goal``, else the seed
+    node's) where the region allows, so that the free rotations of a TSR (a nut's spin) do not make the
+    object turn inside a passage; IK from a random node of the tree, projected onto ``cons``,
+    collision-checked."""
+    T_obj_tool = np.linalg.inv(problem.T_tool_object)
+    tol = problem.constraint_tol
+    T_goal = object_pose(problem, problem.q_goals[0]) if problem.q_goals else None
+
+    def inside(T):
+        return target.contains(T, tol) and (prefer is None or prefer.contains(T, tol))
+
+    def sample(rng, tree):
+        seed = tree.Q[int(rng.integers(len(tree)))] if len(tree) else None
+        T = None
+        for _ in range(30):
+            Tc = prefer.sample(rng) if (prefer is not None and rng.random() < 0.5) else target.sample(rng)
+            if inside(Tc):
+                T = Tc
+                break
+        if T is None:
+            T = target.sample(rng)
+        ref = T_goal if (toward_goal and T_goal is not None) else (object_pose(problem, seed) if seed is not None else None)
+        if ref is not None:
+            T_loc = _local_rotation(ref, T, cfg.ts_max_rot_rad)
+            if inside(T_loc):
+                T = T_loc
+        with edges.stats.timed("ik"):
+            q = problem.ik(T @ T_obj_tool, rng, seed)
+        if q is None:
+            return None
+        with edges.stats.timed("projection"):  # well inside the target too: the next stage projects onto it
+            q = project(problem, q, tuple(cons) + (target,), cfg.projection)
+        if q is None:
+            return None
+        if not target.contains(object_pose(problem, q), tol):
+            return None
+        if check and edges.in_collision(q):
+            return None
+        if min_clearance_m > 0 and edges.clearance(q, min_clearance_m) < min_clearance_m:
+            edges.stats.counts["target_too_close"] += 1
+            return None
+        return q
+
+    return sample
+
+
+def guided_cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRRTConfig = CBiRRTConfig(),
+                  use_pose: bool = True, use_guiding: bool = True, sampler: str = "uniform") -> PlanResult:
+    """CBiRRT through the chain of guiding TSRs (``use_guiding``) under the pose constraint (``use_pose``);
+    ``sampler`` is "uniform" or "bridge". Each stage's path is shortcut under that stage's constraints."""
+    t0 = time.perf_counter()
+    deadline = t0 + cfg.timeout_s
+    stats = PlanStats()
+    edges = EdgeChecker(problem, coarse_m=cfg.coarse_m, stats=stats)
+    pose = tuple(problem.constraints) if use_pose else ()
+    stages = chain_stages(problem.guiding if use_guiding else (), pose)
+    tol = problem.constraint_tol
+    base = bridge_sampler(problem, edges, cfg) if sampler == "bridge" else uniform_sampler(problem)
+    full: list = []
+    edge_cons: list = []
+    stage_info = []
+    current = [np.asarray(problem.q_start, dtype=float)]
+    for si, stage in enumerate(stages):
+        cons = stage.cons
+        last = si == len(stages) - 1
+        if last:
+            goals = [g for g in problem.q_goals if all(c.distance(object_pose(problem, g)) <= tol for c in cons)]
+            if not goals and len(cons) > len(pose):
+                log.warning("%s: no goal configuration lies in the last guiding TSR; the last stage keeps only the "
+                            "pose constraint", problem.extra.get("task", "task"))
+                cons = pose
+                goals = [g for g in problem.q_goals if all(c.distance(object_pose(problem, g)) <= tol for c in cons)]
+            goal_sampler = _final_goal_sampler(problem, edges, cons, cfg) if problem.sample_goal else None
+            if not goals and goal_sampler is None:
+                return _fail(t0, stats, stage_info, f"{stage.name}: no goal configuration satisfies the constraints")
+        else:
+            goals = []
+            if problem.ik is None:
+                raise ValueError("guided planning needs problem.ik to sample the next guiding TSR")
+            goal_sampler = _region_sampler(problem, edges, stage.target, stage.prefer, cons, cfg,
+                                           min_clearance_m=cfg.exit_clearance_m if stage.exit_clearance
+                                           else cfg.target_clearance_frac * problem.clearance_m,
+                                           toward_goal=stage.toward_goal)
+        ts = time.perf_counter()
+        in_ts = stage.region is not None and cons is not pose and cfg.task_space_in_tsr
+        if in_ts:
+            path, info = connect_trees_ts(problem, edges, current, goals, cons, stage.region, cfg, rng, deadline,
+                                          goal_sampler)
+        else:
+            path, info = connect_trees(problem, edges, current, goals, cons, cfg, rng, deadline, base, goal_sampler)
+        info = {"stage": stage.name, **info, "time_s": round(time.perf_counter() - ts, 3)}
+        stage_info.append(info)
+        if path is None:
+            where = "the goal" if last else f"segment {stage.segment + 1}'s guiding TSR"
+            return _fail(t0, stats, stage_info, f"no path from {stage.name} into {where} within the time limit "
+                                                f"({cfg.timeout_s:.0f} s, {info['iterations']} iterations)")
+        n0 = len(path)
+        path = shortcut(problem, edges, path, cons, cfg, rng, deadline, task_space=in_ts)
+        info["waypoints"] = [n0, len(path)]
+        full.extend(path if not full else path[1:])
+        edge_cons.extend([cons] * (len(path) - 1))
+        current = [path[-1]]
+    st = {"stages": stage_info, "iterations": sum(s["iterations"] for s in stage_info), **stats.to_dict()}
+    return PlanResult("success", np.array(full), time.perf_counter() - t0, st, edge_constraints=tuple(edge_cons))
+
+
+def _final_goal_sampler(problem: PlanningProblem, edges: EdgeChecker, cons: tuple, cfg: CBiRRTConfig):
+    """New goal configurations: IK of the goal pose seeded from a node of the start tree (the same branch
+    of the arm's self-motion, so that the trees can join through the null space), or from scratch."""
+    tol = problem.constraint_tol
+    T_goal_tool = problem.robot.fk(problem.q_goals[0]) if problem.q_goals else None
+
+    def sample(rng, tree):
+        with edges.stats.timed("ik"):
+            if T_goal_tool is not None and problem.ik is not None and len(tree) and rng.random() < 0.7:
+                q = problem.ik(T_goal_tool, rng, tree.Q[int(rng.integers(len(tree)))])
+                if q is not None and edges.in_collision(q):
+                    q = None
+            else:
+                q = problem.sample_goal(rng)
+        if q is None:
+            return None
+        if not all(c.distance(object_pose(problem, q)) <= tol for c in cons):
+            return None
+        return q
+
+    return sample
+
+
+def _fail(t0, stats, stage_info, reason) -> PlanResult:
+    st = {"stages": stage_info, "iterations": sum(s["iterations"] for s in stage_info), **stats.to_dict()}
+    return PlanResult("failure", None, time.perf_counter() - t0, st, reason)

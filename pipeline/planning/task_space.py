@@ -1,0 +1,208 @@
+"""Task-space extension for the guiding TSRs' narrow stages.
+
+Inside a millimetre passage a joint-space step of CBiRRT (0.1 rad) moves the object by centimetres along a
+curve, and the straight joint line between two projected nodes leaves the TSR by more than the clearance.
+Here the tree grows in the object's pose space instead: random object poses are sampled in the stage's
+guiding region, the nearest node (position, plus rotation weighted by the object's radius) steps toward
+them along the SE(3) geodesic by at most ``step_m`` / ``step_rot_rad``, and each step is followed by
+damped-least-squares Jacobian steps (with a null-space pull toward a target configuration when connecting
+two trees), the projection onto the stage's constraints, and the edge check. This is CBiRRT's constrained
+extension with the step taken in the task space, where the passage is straight.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from mocap_io.transforms import matrix_to_rotvec, rotvec_to_matrix
+from .cbirrt import CBiRRTConfig
+from .edges import EdgeChecker
+from .problem import PlanningProblem
+from .projection import project
+
+__all__ = ["PoseTree", "ts_extend", "connect_trees_ts"]
+
+
+class PoseTree:
+    """Configurations with parent links and their object poses (for task-space nearest neighbours)."""
+
+    def __init__(self, problem: PlanningProblem, roots):
+        self.problem = problem
+        self.Q, self.parent, self.P, self.R = [], [], [], []
+        self._cache = None
+        for r in roots:
+            self.add(np.asarray(r, dtype=float), -1)
+
+    def add(self, q, parent, T=None) -> int:
+        if T is None:
+            T = self.problem.robot.fk(q) @ self.problem.T_tool_object
+        self.Q.append(q)
+        self.parent.append(parent)
+        self.P.append(T[:3, 3].copy())
+        self.R.append(T[:3, :3].copy())
+        return len(self.Q) - 1
+
+    def pose(self, i) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = self.R[i], self.P[i]
+        return T
+
+    def nearest_pose(self, T: np.ndarray, w_rot_m: float) -> int:
+        n = len(self.Q)
+        if self._cache is None or len(self._cache[0]) != n:
+            self._cache = (np.array(self.P), np.array(self.R))
+        P, R = self._cache
+        dp = np.linalg.norm(P - T[:3, 3], axis=1)
+        c = (np.einsum("nij,ij->n", R, T[:3, :3]) - 1.0) / 2.0
+        ang = np.arccos(np.clip(c, -1.0, 1.0))
+        return int(np.argmin(dp + w_rot_m * ang))
+
+    def nearest_q(self, q) -> int:
+        return int(np.argmin(np.sum((np.array(self.Q) - q) ** 2, axis=1)))
+
+    def path_to(self, i):
+        out = []
+        while i != -1:
+            out.append(self.Q[i])
+            i = self.parent[i]
+        return out[::-1]
+
+    def __len__(self):
+        return len(self.Q)
+
+
+def _pose_error(T_from: np.ndarray, T_to: np.ndarray) -> np.ndarray:
+    return np.r_[T_to[:3, 3] - T_from[:3, 3], matrix_to_rotvec(T_to[:3, :3] @ T_from[:3, :3].T)]
+
+
+def _keeps(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray, cons: tuple, n: int = 7) -> bool:
+    """The straight joint line q0 -> q1 stays within half the constraint tolerance (checked at n points)."""
+    if not cons:
+        return True
+    lim = 0.5 * problem.constraint_tol
+    for s in np.linspace(0, 1, n + 2)[1:-1]:
+        T = problem.robot.fk(q0 + (q1 - q0) * s) @ problem.T_tool_object
+        if any(c.distance(T) > lim for c in cons):
+            return False
+    return True
+
+
+def ts_extend(problem: PlanningProblem, edges: EdgeChecker, tree: PoseTree, i: int, T_target: np.ndarray,
+              q_target: np.ndarray | None, cons: tuple, cfg: CBiRRTConfig, connect: bool, step_m: float = 0.004,
+              step_rot_rad: float = 0.04, max_steps: int = 200) -> tuple[int, bool]:
+    """Grow ``tree`` from node i toward the object pose ``T_target`` (and, when given, the configuration
+    ``q_target`` through the null space). Returns (last node, reached); reached means q_target itself was
+    joined (with q_target) or the pose reached within 1e-4 (without)."""
+    R = problem.robot
+    point = problem.T_tool_object[:3, 3]
+    q = tree.Q[i]
+    lam2 = cfg.projection.damping ** 2
+    st = edges.stats
+    for _ in range(max_steps):
+        T = tree.pose(i)
+        e = _pose_error(T, T_target)
+        ep, er = np.linalg.norm(e[:3]), np.linalg.norm(e[3:])
+        if q_target is not None and ep < 1e-4 and er < 1e-3:
+            # same object pose: join the target configuration through the null space (a short joint edge)
+            if (np.linalg.norm(q_target - q) < 0.05 and _keeps(problem, q, q_target, cons)
+                    and edges.free(q, q_target)):
+                return tree.add(np.array(q_target, dtype=float), i), True
+        elif q_target is None and ep < 1e-4 and er < 1e-3:
+            return i, True
+        s = min(1.0, step_m / max(ep, 1e-12), step_rot_rad / max(er, 1e-12))
+        e_step = e * s
+        with st.timed("ts_step"):
+            J, _ = R.jacobian(q, point)
+            JJ = J @ J.T + lam2 * np.eye(6)
+            dq = J.T @ np.linalg.solve(JJ, e_step)
+            if q_target is not None:
+                # null-space pull toward the target configuration
+                dn = (q_target - q) * 0.5
+                dq = dq + dn - J.T @ np.linalg.solve(JJ, J @ dn)
+            m = np.abs(dq).max()
+            if m > 0.1:
+                dq *= 0.1 / m
+            q_new = np.clip(q + dq, R.lower, R.upper)
+        if cons:
+            with st.timed("projection"):
+                qp = project(problem, q_new, cons, cfg.projection)
+            if qp is None:
+                st.counts["ts_stop_projection"] += 1
+                return i, False
+            q_new = qp
+        if not _keeps(problem, q, q_new, cons, n=5):
+            st.counts["ts_stop_drift"] += 1
+            return i, False
+        T_new = R.fk(q_new) @ problem.T_tool_object
+        e_new = _pose_error(T_new, T_target)
+        progress = (np.linalg.norm(e[:3]) + 0.05 * np.linalg.norm(e[3:])) - (np.linalg.norm(e_new[:3]) + 0.05 * np.linalg.norm(e_new[3:]))
+        if progress < 1e-5 and (q_target is None or np.linalg.norm(q_target - q_new) >= np.linalg.norm(q_target - q) - 1e-6):
+            st.counts["ts_stop_no_progress"] += 1
+            return i, False
+        if not edges.free(q, q_new):
+            st.counts["ts_stop_collision"] += 1
+            return i, False
+        i = tree.add(q_new, i, T_new)
+        q = q_new
+        if not connect:
+            return i, False
+    return i, False
+
+
+def _local_rotation(T_near: np.ndarray, T_rand: np.ndarray, max_rad: float) -> np.ndarray:
+    """T_rand with its rotation brought within ``max_rad`` of T_near's along the geodesic: in a passage
+    the object must mostly translate, and a far rotation (the spin of a nut, free in the TSR) only blocks
+    the extension at its first step."""
+    r = matrix_to_rotvec(T_rand[:3, :3] @ T_near[:3, :3].T)
+    a = float(np.linalg.norm(r))
+    if a <= max_rad:
+        return T_rand
+    out = T_rand.copy()
+    out[:3, :3] = rotvec_to_matrix(r * (max_rad / a)) @ T_near[:3, :3]
+    return out
+
+
+def connect_trees_ts(problem: PlanningProblem, edges: EdgeChecker, starts, goals, cons: tuple, region,
+                     cfg: CBiRRTConfig, rng: np.random.Generator, deadline: float, goal_sampler=None):
+    """The CBiRRT loop with task-space extension: random object poses in ``region`` (a TSR or union),
+    extension of one tree toward it, then the other tree connects to the new node (pose and
+    configuration). Returns (path from a start root to a goal root, info)."""
+    st = edges.stats
+    S, G = PoseTree(problem, starts), PoseTree(problem, goals)
+    A, B, a_is_start = S, G, True
+    w = max(problem.object_radius_m, 0.02)
+    it = 0
+    while it < cfg.max_iters and time.perf_counter() < deadline:
+        it += 1
+        if goal_sampler is not None and (len(G) == 0 or rng.random() < cfg.goal_sample_prob):
+            with st.timed("goal_sampling"):
+                g = goal_sampler(rng, S)
+            if g is not None:
+                G.add(np.asarray(g, dtype=float), -1)
+        if len(G) == 0:
+            continue
+        T_rand = region.sample(rng)
+        with st.timed("tree_nearest"):
+            ia = A.nearest_pose(T_rand, w)
+        T_rand = _local_rotation(A.pose(ia), T_rand, cfg.ts_max_rot_rad)
+        ia, _ = ts_extend(problem, edges, A, ia, T_rand, None, cons, cfg, connect=True)
+        with st.timed("tree_nearest"):
+            ib = B.nearest_pose(A.pose(ia), w)
+        ib, reached = ts_extend(problem, edges, B, ib, A.pose(ia), A.Q[ia], cons, cfg, connect=True)
+        if reached:
+            pa, pb = A.path_to(ia), B.path_to(ib)
+            path = pa + pb[::-1][1:] if a_is_start else pb + pa[::-1][1:]
+            return path, {"iterations": it, "tree_sizes": [len(S), len(G)], "extension": "task space"}
+        A, B, a_is_start = B, A, not a_is_start
+    # how close the trees came (position, angle): tells a blocked passage from a slow search
+    P, Rg = np.array(G.P), np.array(G.R)
+    best = (np.inf, np.inf)
+    for p_, r_ in zip(S.P, S.R):
+        dp = np.linalg.norm(P - p_, axis=1)
+        k = int(np.argmin(dp))
+        ang = float(np.arccos(np.clip((np.trace(Rg[k] @ r_.T) - 1) / 2, -1, 1)))
+        if dp[k] < best[0]:
+            best = (float(dp[k]), ang)
+    return None, {"iterations": it, "tree_sizes": [len(S), len(G)], "extension": "task space",
+                  "closest_m_rad": [round(best[0], 5), round(best[1], 4)]}
