@@ -25,20 +25,18 @@ __all__ = ["CBiRRTConfig", "PlanResult", "Tree", "constrained_extend", "connect_
 @dataclass(frozen=True)
 class CBiRRTConfig:
     """``step_rad``: extension step (joint-space norm); ``goal_sample_prob``: chance per iteration of
-    asking the goal sampler for a new goal root; ``tsr_sample_prob``: chance that a random configuration
-    comes from an object pose sampled in the active guiding TSR (guided planners only);
-    ``bridge_sigma_rad``: spread of the bridge test's second sample; ``coarse_m``: largest motion of any
+    asking the goal sampler for a new goal root; ``bridge_sigma_rad``: spread of the bridge test's second sample; ``coarse_m``: largest motion of any
     point between two collision checks far from obstacles; ``shortcut_iters``: constrained shortcut trials."""
 
     step_rad: float = 0.1
     max_iters: int = 1_000_000
     timeout_s: float = 60.0
     goal_sample_prob: float = 0.05
-    tsr_sample_prob: float = 0.3
     bridge_sigma_rad: float = 0.25
     coarse_m: float = 0.02
     shortcut_iters: int = 20
     task_space_in_tsr: bool = True  # bounded guiding stages grow in the object's pose space (task_space.py)
+    demo_sample_prob: float = 0.5  # task-space targets near a demonstrated pose of the segment (task_space.py)
     ts_max_rot_rad: float = 0.15  # task-space targets rotate at most this far from their nearest node
     exit_clearance_m: float = 0.003  # hand-over to/from a free segment: the object at least this clear
     target_clearance_frac: float = 0.3  # other stage targets: at least this fraction of the tightest clearance

@@ -133,7 +133,8 @@ def bridge_sampler(problem: PlanningProblem, edges: EdgeChecker, cfg: CBiRRTConf
 
 
 def _region_sampler(problem: PlanningProblem, edges: EdgeChecker, target, prefer, cons: tuple, cfg: CBiRRTConfig,
-                    check: bool = True, min_clearance_m: float = 0.0, toward_goal: bool = False):
+                    check: bool = True, min_clearance_m: float = 0.0, toward_goal: bool = False,
+                    demo_poses: np.ndarray | None = None):
     """Configurations whose object pose is in ``target`` (preferably also in ``prefer``): an object pose
     sampled there, its rotation brought near a reference (the goal's with ``toward_goal``, else the seed
     node's) where the region allows, so that the free rotations of a TSR (a nut's spin) do not make the
@@ -149,7 +150,13 @@ def _region_sampler(problem: PlanningProblem, edges: EdgeChecker, target, prefer
     def sample(rng, tree):
         seed = tree.Q[int(rng.integers(len(tree)))] if len(tree) else None
         T = None
-        for _ in range(30):
+        if demo_poses is not None and len(demo_poses) and rng.random() < cfg.demo_sample_prob:
+            # near a demonstrated pose of the next segment: where the demonstration entered it
+            Tc = demo_poses[int(rng.integers(len(demo_poses)))].copy()
+            Tc[:3, 3] += rng.normal(0.0, problem.clearance_m, 3)
+            if inside(Tc):
+                T = Tc
+        for _ in range(30 if T is None else 0):
             Tc = prefer.sample(rng) if (prefer is not None and rng.random() < 0.5) else target.sample(rng)
             if inside(Tc):
                 T = Tc
@@ -217,12 +224,18 @@ def guided_cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRR
             goal_sampler = _region_sampler(problem, edges, stage.target, stage.prefer, cons, cfg,
                                            min_clearance_m=cfg.exit_clearance_m if stage.exit_clearance
                                            else cfg.target_clearance_frac * problem.clearance_m,
-                                           toward_goal=stage.toward_goal)
+                                           toward_goal=stage.toward_goal,
+                                           demo_poses=_entry_poses(problem, stage))
         ts = time.perf_counter()
         in_ts = stage.region is not None and cons is not pose and cfg.task_space_in_tsr
         if in_ts:
+            demo = None
+            if cfg.demo_sample_prob > 0 and problem.guiding_poses:
+                segs = [stage.segment] + ([stage.segment + 1] if stage.target is not None else [])
+                parts = [problem.guiding_poses[k] for k in segs if k < len(problem.guiding_poses)]
+                demo = np.concatenate(parts) if parts else None
             path, info = connect_trees_ts(problem, edges, current, goals, cons, stage.region, cfg, rng, deadline,
-                                          goal_sampler)
+                                          goal_sampler, demo_poses=demo)
         else:
             path, info = connect_trees(problem, edges, current, goals, cons, cfg, rng, deadline, base, goal_sampler)
         info = {"stage": stage.name, **info, "time_s": round(time.perf_counter() - ts, 3)}
@@ -239,6 +252,15 @@ def guided_cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRR
         current = [path[-1]]
     st = {"stages": stage_info, "iterations": sum(s["iterations"] for s in stage_info), **stats.to_dict()}
     return PlanResult("success", np.array(full), time.perf_counter() - t0, st, edge_constraints=tuple(edge_cons))
+
+
+def _entry_poses(problem: PlanningProblem, stage: Stage, share: float = 0.3):
+    """The first ``share`` of the next segment's demonstrated poses (world frame), or None."""
+    k = stage.segment + 1
+    if not problem.guiding_poses or k >= len(problem.guiding_poses) or stage.target is None:
+        return None
+    P = problem.guiding_poses[k]
+    return P[:max(1, int(np.ceil(share * len(P))))] if len(P) else None
 
 
 def _final_goal_sampler(problem: PlanningProblem, edges: EdgeChecker, cons: tuple, cfg: CBiRRTConfig):

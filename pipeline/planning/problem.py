@@ -44,6 +44,7 @@ class PlanningProblem:
     constraints: tuple = ()
     guiding: tuple = ()
     constraint_tol: float = 1e-3
+    guiding_poses: tuple = ()  # per guiding segment, its demonstrated object poses in the world (n, 4, 4)
     ik: Callable | None = None  # ik(T_world_tool, rng, q_seed) -> q (dof,) or None
     sample_goal: Callable | None = None  # sample_goal(rng) -> a new collision-free goal configuration or None
     requirement: Callable | None = None  # requirement(T_world_object) -> bool: the task's hard requirement

@@ -38,10 +38,11 @@ def problem_for_task(task, scene, learned: LearnedConstraints | None, rng: np.ra
             raise PlanningError(f"{task.name}: IK found no collision-free arm configuration for the goal pose")
         q_start = sg["start"][0] if q_start is None else q_start
         q_goals = sg["goal"] if q_goals is None else q_goals
-    cons, guiding = (), ()
+    cons, guiding, demo = (), (), ()
     if learned is not None:
         cons = (learned.pose_constraint,)
         guiding = tuple(None if t is None else t.in_frame(task.T_world_ref) for _, t in learned.guiding)
+        demo = tuple(np.einsum("ij,njk->nik", task.T_world_ref, learned.T_ref_obj[s:e]) for (s, e), _ in learned.guiding)
     ik_cfg = IKConfig(max_restarts=1, max_iters=60)
 
     cont = robot.limits.continuous
@@ -71,6 +72,6 @@ def problem_for_task(task, scene, learned: LearnedConstraints | None, rng: np.ra
     return PlanningProblem(robot=robot.model(), checker=checker, q_start=np.asarray(q_start, dtype=float),
                            q_goals=tuple(np.asarray(g, dtype=float) for g in q_goals),
                            T_tool_object=task.T_tool_object, object_radius_m=object_radius(task),
-                           clearance_m=task.tightest_clearance_m, constraints=cons, guiding=guiding, ik=ik,
+                           clearance_m=task.tightest_clearance_m, constraints=cons, guiding=guiding, guiding_poses=demo, ik=ik,
                            sample_goal=sample_goal, requirement=req,
-                           extra={"task": task.name, "tilt_limit_deg": task.tilt_limit_deg})
+                           extra={"task": task.name, "tilt_limit_deg": task.tilt_limit_deg, "learned": learned})

@@ -164,10 +164,19 @@ def _local_rotation(T_near: np.ndarray, T_rand: np.ndarray, max_rad: float) -> n
 
 
 def connect_trees_ts(problem: PlanningProblem, edges: EdgeChecker, starts, goals, cons: tuple, region,
-                     cfg: CBiRRTConfig, rng: np.random.Generator, deadline: float, goal_sampler=None):
-    """The CBiRRT loop with task-space extension: random object poses in ``region`` (a TSR or union),
-    extension of one tree toward it, then the other tree connects to the new node (pose and
-    configuration). Returns (path from a start root to a goal root, info)."""
+                     cfg: CBiRRTConfig, rng: np.random.Generator, deadline: float, goal_sampler=None,
+                     demo_poses: np.ndarray | None = None):
+    """The CBiRRT loop with task-space extension: random object poses in ``region`` (a TSR or union) or,
+    with probability ``cfg.demo_sample_prob``, near one of the segment's demonstrated poses
+    (``demo_poses``, world frame; Gaussian noise of the passage's clearance), extension of one tree toward
+    it, then the other tree connects to the new node (pose and configuration). Returns (path from a start
+    root to a goal root, info).
+
+    Why the demonstrated poses: a guiding TSR is the box of the segment's feasible samples, centimetres
+    wide, while the free part of a 5-stud wheel passage is a millimetre tube in five dimensions; a target
+    drawn from the box almost always points the extension into a wall. The demonstrated poses lie along the
+    tube, so extending toward them advances along it. They are the paper's core TSR, sampled where the
+    demonstration actually went."""
     st = edges.stats
     S, G = PoseTree(problem, starts), PoseTree(problem, goals)
     A, B, a_is_start = S, G, True
@@ -182,7 +191,11 @@ def connect_trees_ts(problem: PlanningProblem, edges: EdgeChecker, starts, goals
                 G.add(np.asarray(g, dtype=float), -1)
         if len(G) == 0:
             continue
-        T_rand = region.sample(rng)
+        if demo_poses is not None and len(demo_poses) and rng.random() < cfg.demo_sample_prob:
+            T_rand = demo_poses[int(rng.integers(len(demo_poses)))].copy()
+            T_rand[:3, 3] += rng.normal(0.0, problem.clearance_m, 3)
+        else:
+            T_rand = region.sample(rng)
         with st.timed("tree_nearest"):
             ia = A.nearest_pose(T_rand, w)
         T_rand = _local_rotation(A.pose(ia), T_rand, cfg.ts_max_rot_rad)
