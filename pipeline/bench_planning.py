@@ -1,0 +1,101 @@
+"""Planning benchmark (the planning issue's section 4): tasks x methods x seeds, each trial a fresh
+:func:`plan_task` in a worker process, rows appended to a CSV as trials finish (resumable: finished
+(task, method, seed) rows are skipped), summary per task and method."""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import multiprocessing as mp
+import platform
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from mocap_io.atomic import atomic_write_text
+
+__all__ = ["run_trials", "summarize", "FIELDS"]
+
+FIELDS = ["task", "method", "seed", "status", "reason", "time_s", "n_waypoints", "validation_checks",
+          "collision_checks", "check_time_s", "clearance_time_s", "projection_time_s", "ik_time_s",
+          "check_cost_us", "machine"]
+
+
+def _trial(args):
+    task_name, method, seed, timeout_s, learned_path = args
+    from pipeline.learning import load_learned
+    from pipeline.planning import CBiRRTConfig
+    from pipeline.planning.runner import plan_task
+    from tasks import get_task
+
+    task = get_task(task_name)
+    learned = load_learned(learned_path) if learned_path else None
+    res, info = plan_task(task, learned, method, replace(CBiRRTConfig(), timeout_s=timeout_s), seed=seed)
+    c, t = res.stats.get("counts", {}), res.stats.get("times_s", {})
+    return {"task": task_name, "method": method, "seed": seed, "status": res.status, "reason": res.reason,
+            "time_s": round(res.time_s, 3), "n_waypoints": 0 if res.path is None else len(res.path),
+            "validation_checks": res.stats.get("validation", {}).get("n_checks", 0),
+            "collision_checks": c.get("collision_check", 0), "check_time_s": t.get("collision_check", 0.0),
+            "clearance_time_s": t.get("clearance_query", 0.0), "projection_time_s": t.get("projection", 0.0),
+            "ik_time_s": t.get("ik", 0.0), "check_cost_us": info.get("check_cost_us", 0.0),
+            "machine": f"{platform.node()} {platform.processor() or platform.machine()} {mp.cpu_count()} cores"}
+
+
+def _read(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _write(path: Path, rows: list[dict]) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=FIELDS)
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write_text(path, buf.getvalue())
+
+
+def run_trials(tasks, methods, seeds, timeout_s: float, learned_dir: Path, out_csv: Path, workers: int = 2,
+               progress=None) -> list[dict]:
+    """Run the missing trials; ``learned_dir/<demo task>/learned.json`` must exist (see scripts)."""
+    from tasks import get_task
+
+    rows = _read(out_csv)
+    done = {(r["task"], r["method"], int(r["seed"])) for r in rows}
+    todo = []
+    for t in tasks:
+        task = get_task(t)
+        lp = Path(learned_dir) / (task.demo_task if task.transfer_of else t) / "learned.json"
+        for m in methods:
+            for s in seeds:
+                if (t, m, s) not in done:
+                    todo.append((t, m, s, timeout_s, str(lp)))
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(workers, maxtasksperchild=1) as pool:
+        for k, row in enumerate(pool.imap_unordered(_trial, todo)):
+            rows.append(row)
+            _write(out_csv, rows)
+            if progress:
+                progress(k + 1, len(todo), row)
+    return rows
+
+
+def summarize(rows: list[dict]) -> dict:
+    out = {}
+    for r in rows:
+        key = f"{r['task']}|{r['method']}"
+        d = out.setdefault(key, {"n": 0, "success": 0, "not_applicable": 0, "times": []})
+        d["n"] += 1
+        if r["status"] == "success":
+            d["success"] += 1
+            d["times"].append(float(r["time_s"]))
+        elif r["status"] == "not_applicable":
+            d["not_applicable"] += 1
+    for d in out.values():
+        ts = np.array(d.pop("times"))
+        d.update(median_s=float(np.median(ts)) if len(ts) else None, mean_s=float(ts.mean()) if len(ts) else None,
+                 std_s=float(ts.std()) if len(ts) else None, max_s=float(ts.max()) if len(ts) else None)
+    return out
