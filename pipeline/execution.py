@@ -85,7 +85,7 @@ def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Pat
     c = pb.connect(pb.DIRECT)
     writer = None
     try:
-        scene = build_scene(task, c, with_robot=True, for_rendering=cfg.video)
+        scene = build_scene(task, c, with_robot=True, for_rendering=cfg.video, contact_breaking_threshold_m=None)
         robot, moving = scene.robot, scene.moving
         arm_links = set(scene.checker._arm)
         env = set(scene.env)

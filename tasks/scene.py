@@ -106,14 +106,26 @@ class Scene:
         return self.object_in_collision_pq(p.tolist(), q.tolist())
 
 
+CHECKING_BREAKING_THRESHOLD_M = 1e-4
+
+
 def build_scene(task: Task, client: int, with_robot: bool = False, attach: bool = True,
-                penetration_tol_m: float = 1e-4, for_rendering: bool = False) -> Scene:
+                penetration_tol_m: float = 1e-4, for_rendering: bool = False,
+                contact_breaking_threshold_m: float | None = CHECKING_BREAKING_THRESHOLD_M) -> Scene:
     """Create floor, reference body (hub or shelf), obstacles and the moving object at its start pose.
+
+    ``contact_breaking_threshold_m``: Bullet keeps a pair's contact points from one collision query to the
+    next until they drift apart by this much (default 2 cm, for stable physics); a collision checker that
+    jumps between configurations then sees stale points of an earlier configuration as penetrations (about
+    one false collision in 200 checks near the wheel's studs). Checking scenes use 0.1 mm; pass None to keep
+    Bullet's default (physics).
 
     With ``with_robot`` the PR2 is loaded at the task's base pose and torso height, the gripper opened to
     the grasp width, and ``scene.checker`` is an arm collision checker with the object attached by the
     task's grasp (``attach``) or without object.
     """
+    if contact_breaking_threshold_m is not None:
+        pb.setPhysicsEngineParameter(contactBreakingThreshold=contact_breaking_threshold_m, physicsClientId=client)
     floor_vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=[3, 3, 0.005], rgbaColor=[0.82, 0.82, 0.78, 1],
                                      physicsClientId=client)
     floor = pb.createMultiBody(0, -1, floor_vis, basePosition=[0, 0, -0.005], physicsClientId=client)

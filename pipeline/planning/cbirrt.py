@@ -16,7 +16,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .edges import EdgeChecker, PlanStats
-from .problem import PlanningProblem, object_pose
+from .problem import PlanningProblem, joint_delta, object_pose, unwrap_path
 from .projection import ProjectionConfig, project
 
 __all__ = ["CBiRRTConfig", "PlanResult", "Tree", "constrained_extend", "connect_trees", "cbirrt"]
@@ -37,7 +37,9 @@ class CBiRRTConfig:
     shortcut_iters: int = 20
     task_space_in_tsr: bool = True  # bounded guiding stages grow in the object's pose space (task_space.py)
     demo_sample_prob: float = 0.5  # task-space targets near a demonstrated pose of the segment (task_space.py)
-    ts_max_rot_rad: float = 0.15  # task-space targets rotate at most this far from their nearest node
+    ts_max_rot_rad: float = 0.15
+    join_m: float = 0.003  # trees this close in pose are joined by small joint-space steps
+    join_rad: float = 0.1  # task-space targets rotate at most this far from their nearest node
     exit_clearance_m: float = 0.003  # hand-over to/from a free segment: the object at least this clear
     target_clearance_frac: float = 0.3  # other stage targets: at least this fraction of the tightest clearance
     # tighter than the validation's 1e-3: joint-space interpolation between nodes drifts a little
@@ -73,14 +75,17 @@ class Tree:
         self.parent.append(parent)
         return len(self.Q) - 1
 
-    def nearest(self, q: np.ndarray) -> int:
+    def nearest(self, q: np.ndarray, continuous: np.ndarray | None = None) -> int:
         if self._arr is None or len(self._arr) != len(self.Q):
             n = len(self.Q)
             if self._arr is None or n > len(self._arr) * 2 or n < len(self._arr):
                 self._arr = np.array(self.Q)
             else:
                 self._arr = np.vstack([self._arr, np.array(self.Q[len(self._arr):])])
-        return int(np.argmin(np.sum((self._arr - q) ** 2, axis=1)))
+        d = self._arr - q
+        if continuous is not None and np.any(continuous):
+            d[:, continuous] = (d[:, continuous] + np.pi) % (2 * np.pi) - np.pi
+        return int(np.argmin(np.sum(d ** 2, axis=1)))
 
     def path_to(self, i: int) -> list[np.ndarray]:
         out = []
@@ -99,6 +104,7 @@ def constrained_extend(problem: PlanningProblem, edges: EdgeChecker, tree: Tree,
     configuration projected onto ``cons`` and its edge checked. Returns (last node, reached)."""
     st = edges.stats
     q = tree.Q[i]
+    q_target = q + joint_delta(problem.robot, q, q_target)  # the same target, the short way round
     while True:
         d = q_target - q
         dist = float(np.linalg.norm(d))
@@ -156,16 +162,17 @@ def connect_trees(problem: PlanningProblem, edges: EdgeChecker, starts: Sequence
             q_rand = sample(rng, A)
         if q_rand is None:
             continue
+        cont = np.asarray(problem.robot.continuous, dtype=bool)
         with st.timed("tree_nearest"):
-            ia = A.nearest(q_rand)
+            ia = A.nearest(q_rand, cont)
         ia, _ = constrained_extend(problem, edges, A, ia, q_rand, cons, cfg, connect=True)
         with st.timed("tree_nearest"):
-            ib = B.nearest(A.Q[ia])
+            ib = B.nearest(A.Q[ia], cont)
         ib, reached = constrained_extend(problem, edges, B, ib, A.Q[ia], cons, cfg, connect=True)
         if reached:
             pa, pb = A.path_to(ia), B.path_to(ib)
             path = pa + pb[::-1][1:] if a_is_start else pb + pa[::-1][1:]
-            return path, {"iterations": it, "tree_sizes": [len(S), len(G)]}
+            return list(unwrap_path(problem.robot, path)), {"iterations": it, "tree_sizes": [len(S), len(G)]}
         A, B, a_is_start = B, A, not a_is_start
     return None, {"iterations": it, "tree_sizes": [len(S), len(G)]}
 

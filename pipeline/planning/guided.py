@@ -22,7 +22,7 @@ import numpy as np
 from ..tsr import TSRSet
 from .cbirrt import CBiRRTConfig, PlanResult, Tree, connect_trees, constrained_extend, uniform_sampler
 from .edges import EdgeChecker, PlanStats
-from .problem import PlanningProblem, object_pose
+from .problem import PlanningProblem, object_pose, unwrap_path
 from .projection import project
 from .task_space import PoseTree, _local_rotation, connect_trees_ts, ts_extend
 
@@ -60,7 +60,7 @@ def chain_stages(guiding, pose: tuple) -> list[Stage]:
     for i, t in enumerate(g):
         tg = all(x is not None for x in g[i + 1:])
         if i == len(g) - 1:
-            out.append(Stage(i, tuple(pose) + ((t,) if t is not None else ()), region=t))
+            out.append(Stage(i, tuple(pose) + ((t,) if t is not None else ()), region=t, toward_goal=True))
         elif t is None and g[i + 1] is None:
             continue
         elif t is None:
@@ -153,7 +153,7 @@ def _region_sampler(problem: PlanningProblem, edges: EdgeChecker, target, prefer
         if demo_poses is not None and len(demo_poses) and rng.random() < cfg.demo_sample_prob:
             # near a demonstrated pose of the next segment: where the demonstration entered it
             Tc = demo_poses[int(rng.integers(len(demo_poses)))].copy()
-            Tc[:3, 3] += rng.normal(0.0, problem.clearance_m, 3)
+            Tc[:3, 3] += rng.normal(0.0, 0.3 * problem.clearance_m, 3)
             if inside(Tc):
                 T = Tc
         for _ in range(30 if T is None else 0):
@@ -165,9 +165,13 @@ def _region_sampler(problem: PlanningProblem, edges: EdgeChecker, target, prefer
             T = target.sample(rng)
         ref = T_goal if (toward_goal and T_goal is not None) else (object_pose(problem, seed) if seed is not None else None)
         if ref is not None:
-            T_loc = _local_rotation(ref, T, cfg.ts_max_rot_rad)
-            if inside(T_loc):
-                T = T_loc
+            # the reference's rotation itself first (a nut already turned as it will sit on its stud: it
+            # cannot be spun inside the passage by a side grasp), else as close to it as the region allows
+            for lim in (0.0, cfg.ts_max_rot_rad):
+                T_loc = _local_rotation(ref, T, lim)
+                if inside(T_loc):
+                    T = T_loc
+                    break
         with edges.stats.timed("ik"):
             q = problem.ik(T @ T_obj_tool, rng, seed)
         if q is None:
@@ -231,11 +235,20 @@ def guided_cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRR
         if in_ts:
             demo = None
             if cfg.demo_sample_prob > 0 and problem.guiding_poses:
-                segs = [stage.segment] + ([stage.segment + 1] if stage.target is not None else [])
-                parts = [problem.guiding_poses[k] for k in segs if k < len(problem.guiding_poses)]
-                demo = np.concatenate(parts) if parts else None
+                # the segment's demonstrated poses with the end of the one before (the aligned approach to a
+                # passage) and the start of the next
+                gp, k = problem.guiding_poses, stage.segment
+                parts = [gp[k]]
+                if k > 0 and len(gp[k - 1]):
+                    parts.insert(0, gp[k - 1][-max(1, len(gp[k - 1]) // 3):])
+                if stage.target is not None and k + 1 < len(gp) and len(gp[k + 1]):
+                    parts.append(gp[k + 1][:max(1, len(gp[k + 1]) // 3)])
+                demo = np.concatenate(parts)
+            R_pref = None
+            if stage.toward_goal and problem.q_goals:
+                R_pref = object_pose(problem, problem.q_goals[0])[:3, :3]
             path, info = connect_trees_ts(problem, edges, current, goals, cons, stage.region, cfg, rng, deadline,
-                                          goal_sampler, demo_poses=demo)
+                                          goal_sampler, demo_poses=demo, R_pref=R_pref)
         else:
             path, info = connect_trees(problem, edges, current, goals, cons, cfg, rng, deadline, base, goal_sampler)
         info = {"stage": stage.name, **info, "time_s": round(time.perf_counter() - ts, 3)}
@@ -247,7 +260,11 @@ def guided_cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRR
         n0 = len(path)
         path = shortcut(problem, edges, path, cons, cfg, rng, deadline, task_space=in_ts)
         info["waypoints"] = [n0, len(path)]
-        full.extend(path if not full else path[1:])
+        if full:  # the stage starts where the last ended, up to whole turns of a continuous joint
+            path = list(unwrap_path(problem.robot, [full[-1]] + list(path[1:])))
+            full.extend(path[1:])
+        else:
+            full.extend(path)
         edge_cons.extend([cons] * (len(path) - 1))
         current = [path[-1]]
     st = {"stages": stage_info, "iterations": sum(s["iterations"] for s in stage_info), **stats.to_dict()}

@@ -6,7 +6,7 @@ from typing import Callable, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
-__all__ = ["RobotModel", "PlanningProblem", "object_pose"]
+__all__ = ["RobotModel", "PlanningProblem", "object_pose", "joint_delta", "unwrap_path"]
 
 
 @runtime_checkable
@@ -54,3 +54,22 @@ class PlanningProblem:
 def object_pose(problem: PlanningProblem, q: np.ndarray) -> np.ndarray:
     """``T_world_object`` at configuration q."""
     return problem.robot.fk(q) @ problem.T_tool_object
+
+
+def joint_delta(robot, q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
+    """q_to - q_from with continuous joints taken the short way (within +-pi): configurations a whole turn
+    of the wrist apart are the same arm pose."""
+    d = np.asarray(q_to, dtype=float) - np.asarray(q_from, dtype=float)
+    c = np.asarray(robot.continuous, dtype=bool)
+    if np.any(c):
+        d[..., c] = (d[..., c] + np.pi) % (2 * np.pi) - np.pi
+    return d
+
+
+def unwrap_path(robot, path) -> np.ndarray:
+    """The path with each configuration's continuous joints moved by whole turns next to its predecessor's
+    (every edge then is the short motion that was checked)."""
+    P = np.array(path, dtype=float)
+    for k in range(1, len(P)):
+        P[k] = P[k - 1] + joint_delta(robot, P[k - 1], P[k])
+    return P

@@ -18,7 +18,7 @@ import numpy as np
 from mocap_io.transforms import matrix_to_rotvec, rotvec_to_matrix
 from .cbirrt import CBiRRTConfig
 from .edges import EdgeChecker
-from .problem import PlanningProblem
+from .problem import PlanningProblem, joint_delta, unwrap_path
 from .projection import project
 
 __all__ = ["PoseTree", "ts_extend", "connect_trees_ts"]
@@ -97,6 +97,8 @@ def ts_extend(problem: PlanningProblem, edges: EdgeChecker, tree: PoseTree, i: i
     R = problem.robot
     point = problem.T_tool_object[:3, 3]
     q = tree.Q[i]
+    if q_target is not None:
+        q_target = q + joint_delta(R, q, q_target)  # the same configuration, the short way round
     lam2 = cfg.projection.damping ** 2
     st = edges.stats
     for _ in range(max_steps):
@@ -150,6 +152,33 @@ def ts_extend(problem: PlanningProblem, edges: EdgeChecker, tree: PoseTree, i: i
     return i, False
 
 
+def joint_join(problem: PlanningProblem, edges: EdgeChecker, tree: PoseTree, i: int, q_target: np.ndarray,
+               cons: tuple, cfg: CBiRRTConfig, step_rad: float = 0.02, max_steps: int = 60) -> tuple[int, bool]:
+    """Join node i to a nearby configuration by small joint-space steps, each projected onto ``cons`` and
+    checked (edge and constraint drift): for two trees that meet in pose but differ by a small rotation
+    or by the arm's self-motion, which the task-space step cannot remove."""
+    q = tree.Q[i]
+    q_target = q + joint_delta(problem.robot, q, q_target)
+    for _ in range(max_steps):
+        d = q_target - q
+        dist = float(np.linalg.norm(d))
+        q_new = q_target.copy() if dist <= step_rad else q + d * (step_rad / dist)
+        if cons:
+            qp = project(problem, q_new, cons, cfg.projection)
+            if qp is None:
+                return i, False
+            q_new = qp
+        if float(np.linalg.norm(q_target - q_new)) >= dist - 1e-6:
+            return i, False
+        if not _keeps(problem, q, q_new, cons, n=5) or not edges.free(q, q_new):
+            return i, False
+        i = tree.add(q_new, i)
+        q = q_new
+        if float(np.linalg.norm(q_target - q)) < 1e-9:
+            return i, True
+    return i, False
+
+
 def _local_rotation(T_near: np.ndarray, T_rand: np.ndarray, max_rad: float) -> np.ndarray:
     """T_rand with its rotation brought within ``max_rad`` of T_near's along the geodesic: in a passage
     the object must mostly translate, and a far rotation (the spin of a nut, free in the TSR) only blocks
@@ -165,18 +194,20 @@ def _local_rotation(T_near: np.ndarray, T_rand: np.ndarray, max_rad: float) -> n
 
 def connect_trees_ts(problem: PlanningProblem, edges: EdgeChecker, starts, goals, cons: tuple, region,
                      cfg: CBiRRTConfig, rng: np.random.Generator, deadline: float, goal_sampler=None,
-                     demo_poses: np.ndarray | None = None):
+                     demo_poses: np.ndarray | None = None, R_pref: np.ndarray | None = None):
     """The CBiRRT loop with task-space extension: random object poses in ``region`` (a TSR or union) or,
     with probability ``cfg.demo_sample_prob``, near one of the segment's demonstrated poses
-    (``demo_poses``, world frame; Gaussian noise of the passage's clearance), extension of one tree toward
+    (``demo_poses``, world frame, with noise), extension of one tree toward
     it, then the other tree connects to the new node (pose and configuration). Returns (path from a start
     root to a goal root, info).
 
     Why the demonstrated poses: a guiding TSR is the box of the segment's feasible samples, centimetres
     wide, while the free part of a 5-stud wheel passage is a millimetre tube in five dimensions; a target
     drawn from the box almost always points the extension into a wall. The demonstrated poses lie along the
-    tube, so extending toward them advances along it. They are the paper's core TSR, sampled where the
-    demonstration actually went."""
+    tube (Gaussian noise of 0.3 x the clearance keeps most of them inside), so extending toward them
+    advances along it. They are the paper's core TSR, sampled where the
+    demonstration actually went. ``R_pref`` (the goal's rotation, on stages that lead to the goal without
+    a free segment in between): half of the targets take it, so the trees turn toward it as they grow."""
     st = edges.stats
     S, G = PoseTree(problem, starts), PoseTree(problem, goals)
     A, B, a_is_start = S, G, True
@@ -193,9 +224,11 @@ def connect_trees_ts(problem: PlanningProblem, edges: EdgeChecker, starts, goals
             continue
         if demo_poses is not None and len(demo_poses) and rng.random() < cfg.demo_sample_prob:
             T_rand = demo_poses[int(rng.integers(len(demo_poses)))].copy()
-            T_rand[:3, 3] += rng.normal(0.0, problem.clearance_m, 3)
+            T_rand[:3, 3] += rng.normal(0.0, 0.3 * problem.clearance_m, 3)
         else:
             T_rand = region.sample(rng)
+        if R_pref is not None and rng.random() < 0.5:
+            T_rand[:3, :3] = R_pref  # turn toward the goal's rotation (a little per extension, see below)
         with st.timed("tree_nearest"):
             ia = A.nearest_pose(T_rand, w)
         T_rand = _local_rotation(A.pose(ia), T_rand, cfg.ts_max_rot_rad)
@@ -203,10 +236,16 @@ def connect_trees_ts(problem: PlanningProblem, edges: EdgeChecker, starts, goals
         with st.timed("tree_nearest"):
             ib = B.nearest_pose(A.pose(ia), w)
         ib, reached = ts_extend(problem, edges, B, ib, A.pose(ia), A.Q[ia], cons, cfg, connect=True)
+        if not reached:
+            e = _pose_error(B.pose(ib), A.pose(ia))
+            if np.linalg.norm(e[:3]) < cfg.join_m and np.linalg.norm(e[3:]) < cfg.join_rad:
+                with st.timed("joint_join"):
+                    ib, reached = joint_join(problem, edges, B, ib, A.Q[ia], cons, cfg)
         if reached:
             pa, pb = A.path_to(ia), B.path_to(ib)
             path = pa + pb[::-1][1:] if a_is_start else pb + pa[::-1][1:]
-            return path, {"iterations": it, "tree_sizes": [len(S), len(G)], "extension": "task space"}
+            return list(unwrap_path(problem.robot, path)), {"iterations": it, "tree_sizes": [len(S), len(G)],
+                                                            "extension": "task space"}
         A, B, a_is_start = B, A, not a_is_start
     # how close the trees came (position, angle): tells a blocked passage from a slow search
     P, Rg = np.array(G.P), np.array(G.R)
