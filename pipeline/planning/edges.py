@@ -3,8 +3,8 @@
 Conservative advancement (the idea of Schwarzer, Saha & Latombe 2005, simplified to a motion bound):
 along a straight joint-space edge, a step that moves no point of the arm or of the held object by more than
 its current distance to the environment cannot reach the environment. Near the passage that distance is
-below the resolution (a quarter of the tightest clearance, twice as fine as the issue's requirement and
-the validator), and the edge is checked every ``resolution_m`` of object motion; far from it the steps grow up to ``coarse_m``, which
+below the resolution (half the tightest clearance, the issue's requirement), and the edge is checked every
+``resolution_m`` of object motion; far from it the steps grow up to ``coarse_m``, which
 also bounds the resolution of the self-collision checks (the clearance query covers the environment only).
 Every step ends with the full collision check (self, arm-environment, object-environment, object-robot).
 """
@@ -47,16 +47,16 @@ class PlanStats:
 
 
 class EdgeChecker:
-    """Straight-line edge checks in joint space for one problem. ``resolution_m`` defaults to a quarter of
-    the problem's tightest clearance (the validator uses half); ``coarse_m`` caps a step's motion of any point (m); after a clearance
+    """Straight-line edge checks in joint space for one problem. ``resolution_m`` defaults to half the
+    problem's tightest clearance (as the validator); ``coarse_m`` caps a step's motion of any point (m); after a clearance
     below two resolutions, ``fine_steps`` steps are taken at the resolution before the next query."""
 
     def __init__(self, problem: PlanningProblem, resolution_m: float | None = None, coarse_m: float = 0.02,
                  fine_steps: int = 8, stats: PlanStats | None = None, strict_tol_m: float = 0.0):
         self.problem = problem
-        # near obstacles the planner checks twice as densely as the validator (half the clearance), with a
-        # stricter penetration tolerance when the checker takes one: its paths then pass the validation
-        self.res = float(resolution_m if resolution_m is not None else problem.clearance_m / 4)
+        # near obstacles the planner checks at the validator's resolution (half the clearance) with a stricter
+        # penetration tolerance when the checker takes one: its paths then pass the validation
+        self.res = float(resolution_m if resolution_m is not None else problem.clearance_m / 2)
         self.strict_tol = strict_tol_m
         try:
             problem.checker.in_collision(problem.q_start, tol_m=strict_tol_m)
@@ -85,10 +85,16 @@ class EdgeChecker:
         if m_lever <= 4 * self.res:
             return m_lever
         P = self.problem
-        J, T_tool = P.robot.jacobian(q0, P.T_tool_object[:3, 3])
         rho = max(P.object_radius_m, float(np.linalg.norm(P.T_tool_object[:3, 3])) + LINK_REACH_M)
-        m_jac = float(np.linalg.norm(J[:3] @ d) + np.linalg.norm(J[3:] @ d) * rho + np.sum(dq) ** 2 * r.max())
-        return min(m_lever, m_jac)
+        speeds = []
+        for qe in (q0, q1):
+            J, _ = P.robot.jacobian(qe, P.T_tool_object[:3, 3])
+            speeds.append(float(np.linalg.norm(J[:3] @ d) + np.linalg.norm(J[3:] @ d) * rho))
+        # speed(s) <= speed(0) + s K and <= speed(1) + (1 - s) K, so max speed <= (speed(0) + speed(1) + K) / 2,
+        # K bounding the change of the speed along the edge: sum_i sum_j |dq_i| |dq_j| r_max(i, j)
+        cum = np.cumsum(dq[::-1])[::-1]  # sum over j >= i of |dq_j|
+        K = float(np.sum(dq * cum * r) * 2.0)
+        return min(m_lever, 0.5 * (speeds[0] + speeds[1] + K))
 
     def free(self, q0: np.ndarray, q1: np.ndarray) -> bool:
         """True when the edge q0 -> q1 is collision-free (q0 is assumed checked; q1 is checked)."""
