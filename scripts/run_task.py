@@ -68,17 +68,22 @@ def main() -> int:
         if state["stage"] is not None:
             print()
             state["stage"] = None
-        print(line, flush=True)
+        if line:
+            print(line, flush=True)
 
     t0 = time.time()
     print(f"{a.task}: writing into {out}/", flush=True)
     try:
         rep = run_task(a.task, out, cfg, say=say, bar=bar)
     except (MocapFormatError, DemonstrationError) as e:
-        print(f"\nerror: {e}", file=sys.stderr)
+        say("")
+        print(f"error: {e}", file=sys.stderr)
         return 2
     except StageError as e:
-        print(f"\n{a.task}: {e} (partial results and report.json in {out}/)", file=sys.stderr)
+        if isinstance(e.__cause__, (MocapFormatError, DemonstrationError)):
+            print(f"error: {e.__cause__}", file=sys.stderr)
+            return 2
+        print(f"{a.task}: {e} (partial results and report.json in {out}/)", file=sys.stderr)
         return 1
     arts = ", ".join(Path(p).name for k, p in rep.artefacts.items())
     print(f"{a.task}: success in {time.time() - t0:.0f} s ({', '.join(f'{k} {v:.1f} s' for k, v in rep.timings_s.items() if k != 'total')}); "

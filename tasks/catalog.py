@@ -125,7 +125,7 @@ def _build(name: str) -> Task:
         return _nut_task(name, "Transfer: insert the nut onto the lower-right stud; the demo used the top one.",
                          NUT_AWAY, seated_nut, stud=3, demo="insert_nut", transfer_of="insert_nut", release=True)
     if name == "remove_nut_obstacle":
-        goal = _pose([-0.10, -0.04, 0.16], [-0.2, 0.1, 1.0])
+        goal = _pose([-0.10, -0.04, 0.16], [0.25, -0.15, 2.6])  # turned as the demo ended (its pose constraint)
         # a post on the floor under the demonstration's carry region; the old goal pose is inside it
         T_demo_goal = make_pose(R_WORLD_HUB, NUT_HUB_POS) @ HUB.T_hub_stud(0) @ NUT_AWAY
         top = T_demo_goal[2, 3] + 0.02

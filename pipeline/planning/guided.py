@@ -212,6 +212,12 @@ def guided_cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRR
         cons = stage.cons
         last = si == len(stages) - 1
         if last:
+            if pose and problem.q_goals:
+                d = max(c.distance(object_pose(problem, problem.q_goals[0])) for c in pose)
+                if d > tol:
+                    return _fail(t0, stats, stage_info, f"the task's goal pose violates the learned pose constraint "
+                                                        f"by {d:.3f} (m + rad): no path can keep the constraint to the "
+                                                        f"goal; give the goal the orientation freedom the demo showed")
             goals = [g for g in problem.q_goals if all(c.distance(object_pose(problem, g)) <= tol for c in cons)]
             if not goals and len(cons) > len(pose):
                 log.warning("%s: no goal configuration lies in the last guiding TSR; the last stage keeps only the "

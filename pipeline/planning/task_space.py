@@ -248,9 +248,9 @@ def connect_trees_ts(problem: PlanningProblem, edges: EdgeChecker, starts, goals
                                                             "extension": "task space"}
         A, B, a_is_start = B, A, not a_is_start
     # how close the trees came (position, angle): tells a blocked passage from a slow search
-    P, Rg = np.array(G.P), np.array(G.R)
+    P, Rg = np.array(G.P).reshape(-1, 3), np.array(G.R).reshape(-1, 3, 3)
     best = (np.inf, np.inf)
-    for p_, r_ in zip(S.P, S.R):
+    for p_, r_ in zip(S.P, S.R) if len(P) else ():
         dp = np.linalg.norm(P - p_, axis=1)
         k = int(np.argmin(dp))
         ang = float(np.arccos(np.clip((np.trace(Rg[k] @ r_.T) - 1) / 2, -1, 1)))

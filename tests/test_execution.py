@@ -1,0 +1,184 @@
+"""Retiming limits and geometry, the release physics of one task, the video writer, run_task's failure paths."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+import pytest
+
+from pipeline.errors import RetimingError
+from pipeline.retiming import RetimeConfig, Trajectory, check_trajectory, retime
+
+ROOT = Path(__file__).resolve().parents[1]
+V = np.array([1.0, 1.5, 2.0])
+
+
+def zigzag(n=8, seed=0):
+    rng = np.random.default_rng(seed)
+    return np.cumsum(np.r_[[np.zeros(3)], rng.uniform(-0.4, 0.4, (n - 1, 3))], axis=0)
+
+
+def on_polyline(P, Q, tol=1e-6):
+    """Distance of each sample in Q to the piecewise-linear path P."""
+    d = np.full(len(Q), np.inf)
+    for a, b in zip(P[:-1], P[1:]):
+        ab = b - a
+        t = np.clip(((Q - a) @ ab) / max(ab @ ab, 1e-18), 0, 1)
+        d = np.minimum(d, np.linalg.norm(Q - (a + t[:, None] * ab), axis=1))
+    return d
+
+
+@pytest.mark.parametrize("retimer", ["toppra", "ruckig"])
+def test_retimed_trajectories_respect_the_limits(retimer):
+    P = zigzag()
+    lo, hi = np.full(3, -5.0), np.full(3, 5.0)
+    cfg = RetimeConfig(retimer=retimer, velocity_scale=1.0, accel_rad_s2=2.0, jerk_rad_s3=20.0)
+    tr = retime(P, V, cfg, lower=lo, upper=hi, continuous=np.zeros(3, bool))
+    rep = check_trajectory(tr, lo, hi, np.zeros(3, bool))
+    assert rep.ok, rep.reason
+    assert rep.max_ratio["velocity"] <= 1.001 and rep.max_ratio["acceleration"] <= 1.001
+    assert np.allclose(tr.q[0], P[0], atol=1e-6) and np.allclose(tr.q[-1], P[-1], atol=1e-6)
+    assert np.allclose(np.diff(tr.t), 1e-3, atol=1e-9) or np.diff(tr.t)[-1] <= 1e-3
+    if retimer == "ruckig":
+        assert rep.max_ratio["jerk"] <= 1.001
+        assert on_polyline(P, tr.q).max() < 1e-6  # rest-to-rest phase-synchronized pieces: the exact lines
+
+
+def test_toppra_spline_is_refined_until_it_stays_in_the_corridor():
+    P = zigzag(6, seed=1)
+    calls = []
+
+    def corridor(q):  # within 2 mrad of the validated polyline
+        d = on_polyline(P, q).max()
+        calls.append(d)
+        return d < 2e-3, f"{d:.4f} rad off the path"
+
+    tr = retime(P, V, RetimeConfig(densify_rad=0.2), validate=corridor)
+    assert calls and calls[-1] < 2e-3
+    assert on_polyline(P, tr.q).max() < 2e-3
+    assert len(tr.meta["attempts"]) >= 1
+
+
+def test_limit_check_catches_a_violation():
+    t = np.arange(0, 1.001, 1e-3)
+    q = np.c_[np.sin(3 * t), t, t]
+    qd = np.gradient(q, t, axis=0)
+    qdd = np.gradient(qd, t, axis=0)
+    tr = Trajectory(t, q, qd, qdd, "test", np.array([1.0, 2, 2]), np.array([20.0, 20, 20]))
+    rep = check_trajectory(tr, np.full(3, -5.0), np.full(3, 5.0), np.zeros(3, bool))
+    assert not rep.ok and "velocity" in rep.reason and rep.max_ratio["velocity"] > 2.9
+    rep = check_trajectory(tr, np.full(3, -5.0), np.array([0.5, 5, 5]), np.zeros(3, bool))
+    assert "position" in rep.reason
+
+
+def test_retime_rejects_a_degenerate_path():
+    with pytest.raises(RetimingError, match="two distinct"):
+        retime(np.zeros((3, 3)), V)
+
+
+def test_released_nut_stays_on_its_stud():
+    """Insert-nut's last moment: the arm holds the nut seated on the stud, opens and lets go; under gravity
+    the nut must stay within 5 mm / 3 deg of the goal."""
+    from pipeline.execution import ExecConfig, execute
+    from tasks import build_scene, get_task
+    from tasks.reach import start_goal_configurations
+
+    task = get_task("insert_nut")
+    c = pb.connect(pb.DIRECT)
+    try:
+        scene = build_scene(task, c, with_robot=True)
+        q_goal = start_goal_configurations(scene, np.random.default_rng(0), 1)["goal"][0]
+    finally:
+        pb.disconnect(c)
+    t = np.arange(0, 0.3, 1e-3)
+    q = np.repeat(q_goal[None], len(t), axis=0)
+    z = np.zeros_like(q)
+    tr = Trajectory(t, q, z, z, "hold", np.ones(7), np.ones(7), meta={"sample_hz": 1000.0})
+    rep = execute(task, tr, ExecConfig(video=False, settle_s=0.2, release_settle_s=1.0))
+    m = rep.metrics
+    assert m["released"] and "rest_error_mm" in m
+    assert m["rest_error_mm"] < 5.0 and m["rest_error_deg"] < 3.0, m
+    assert rep.success, rep.reason
+
+
+def test_a_nut_released_in_free_air_falls_and_fails():
+    """The same release at the start pose of remove-nut's goal (in the air): the rest check must fail."""
+    from dataclasses import replace
+
+    from pipeline.execution import ExecConfig, execute
+    from tasks import build_scene, get_task
+    from tasks.reach import start_goal_configurations
+
+    task = get_task("remove_nut")
+    c = pb.connect(pb.DIRECT)
+    try:
+        scene = build_scene(task, c, with_robot=True)
+        q_goal = start_goal_configurations(scene, np.random.default_rng(0), 1)["goal"][0]
+    finally:
+        pb.disconnect(c)
+    t = np.arange(0, 0.3, 1e-3)
+    q = np.repeat(q_goal[None], len(t), axis=0)
+    z = np.zeros_like(q)
+    tr = Trajectory(t, q, z, z, "hold", np.ones(7), np.ones(7), meta={"sample_hz": 1000.0})
+    rep = execute(replace(task, release_at_goal=True), tr, ExecConfig(video=False, settle_s=0.2, release_settle_s=0.6))
+    assert not rep.success and "after release" in rep.reason
+
+
+def test_video_writer_round_trip(tmp_path):
+    from pipeline.video import VideoWriter, compose_frame, read_video
+    from tasks import build_scene, get_task
+    from tasks.render import render
+
+    task = get_task("remove_nut")
+    c = pb.connect(pb.DIRECT)
+    try:
+        build_scene(task, c, with_robot=True, for_rendering=True)
+        main = render(c, task.camera, 160, 120)
+        inset = render(c, task.close_camera, 64, 48)
+    finally:
+        pb.disconnect(c)
+    w = VideoWriter(tmp_path / "v.mp4", 10, (160, 120))
+    for k in range(12):
+        w.write(compose_frame(main, inset, [f"frame {k}"]))
+    path = w.close()
+    frames = read_video(path)
+    assert len(frames) == 12
+    assert all(f.shape == (120, 160, 3) for f in frames)
+    assert frames[5].std() > 15  # not blank
+    assert not list(tmp_path.glob("tmp*"))  # the temporary file was renamed
+    with pytest.raises(ValueError, match="frame of"):
+        VideoWriter(tmp_path / "w.mp4", 10, (160, 120)).write(np.zeros((10, 10, 3), np.uint8))
+
+
+def run(*args, timeout=600):
+    return subprocess.run([sys.executable, str(ROOT / "scripts" / "run_task.py"), *args], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_run_task_lists_and_rejects_bad_input(tmp_path):
+    r = run("--list")
+    assert r.returncode == 0 and len(r.stdout.strip().splitlines()) == 8 and "hang_tire" in r.stdout
+    r = run("fly_to_the_moon", "--out", str(tmp_path / "x"))
+    assert r.returncode == 2 and "unknown task" in r.stderr
+    r = run("remove_nut", "--demo", str(tmp_path / "missing.csv"), "--out", str(tmp_path / "y"))
+    assert r.returncode == 2 and "missing.csv" in r.stderr
+    bad = tmp_path / "bad.csv"
+    bad.write_text("Format Version,1.23\nnot,a,motive,file\n")
+    r = run("remove_nut", "--demo", str(bad), "--out", str(tmp_path / "z"))
+    assert r.returncode == 2 and "bad.csv" in r.stderr
+    errors = [ln for ln in r.stderr.splitlines() if "error" in ln]
+    assert len(errors) == 1 and errors[0].startswith("error: ") and "bad.csv" in errors[0]
+    assert not (tmp_path / "z" / "learned.json").exists()
+
+
+def test_run_task_reports_the_failing_stage(tmp_path):
+    out = tmp_path / "run"
+    r = run("remove_nut", "--out", str(out), "--timeout-s", "0.001", "--no-video")
+    assert r.returncode == 1
+    assert "stage plan failed" in r.stderr
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["failed_stage"] == "plan" and not rep["success"]
+    assert (out / "learned.json").exists() and (out / "ratio.png").exists()  # what was done is kept
+    assert not (out / "path.npz").exists()

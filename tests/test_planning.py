@@ -1,0 +1,144 @@
+"""The planner's logic on the tiny analytic arm of test_planning_foundations (no PyBullet): the TSR chain,
+constrained shortcutting, the edge checker's motion bound, continuous joints, the plan() front door."""
+import numpy as np
+import pytest
+
+from mocap_io.transforms import make_pose
+from pipeline.planning import (CBiRRTConfig, EdgeChecker, PlanningProblem, chain_stages, guided_cbirrt, object_pose,
+                               path_length, plan, project, shortcut, validate_path)
+from pipeline.planning.problem import joint_delta, unwrap_path
+from pipeline.tsr import TSR, TSRSet
+from test_planning_foundations import PlanarArm, SlotWall, ik_to, problem
+
+FREE_ROT = [[-np.inf, np.inf]] * 3
+
+
+def box(x, y):
+    return TSR(np.eye(4), np.eye(4), np.array([x, y, [-1, 1]] + FREE_ROT))
+
+
+def test_chain_stages_follow_the_segments():
+    pose = (box([-9, 9], [-9, 9]),)
+    A, B, C = box([0, 1], [0, 1]), box([1, 2], [0, 1]), box([2, 3], [0, 1])
+    # bounded -> bounded -> free: cross A into B under their union, leave B clear of the scene, then free space
+    st = chain_stages([A, B, None], pose)
+    assert [s.segment for s in st] == [0, 1, 2]
+    assert isinstance(st[0].cons[-1], TSRSet) and st[0].target is B and st[0].prefer is A
+    assert st[1].target is B and st[1].exit_clearance and st[1].cons == pose + (B,)
+    assert st[2].target is None and st[2].cons == pose and st[2].region is None
+    # free -> bounded -> bounded: enter A from free space clear of the scene, turned like the goal
+    st = chain_stages([None, A, C], pose)
+    assert st[0].cons == pose and st[0].target is A and st[0].exit_clearance and st[0].toward_goal
+    assert st[-1].cons == pose + (C,) and st[-1].target is None
+    # consecutive free segments need one stage; no guiding at all is one free stage
+    assert len(chain_stages([None, None], pose)) == 1
+    assert chain_stages([], pose)[0].cons == pose
+
+
+def test_shortcut_keeps_the_constraint_and_shortens():
+    band = TSR(np.eye(4), np.eye(4), np.array([[0.5, 1.05], [-0.002, 0.002], [-1, 1]] + FREE_ROT))
+    p0 = problem(np.zeros(3), np.zeros(3))
+    qa = ik_to(p0, (0.8, 0.0), np.array([0.3, -0.5, 0.2]))
+    prob = problem(qa, qa, [band])  # (goal set below)
+    # a zig-zag along the band: nodes on the line, visiting x = 0.8 -> 0.95 -> 0.85 -> 1.0
+    qs = [qa]
+    for x in (0.9, 0.95, 0.85, 0.9, 1.0):
+        qs.append(ik_to(prob, (x, 0.0), qs[-1]))
+    prob = problem(qa, qs[-1], [band])
+    cfg = CBiRRTConfig(step_rad=0.03, shortcut_iters=60)
+    edges = EdgeChecker(prob)
+    short = shortcut(prob, edges, qs, (band,), cfg, np.random.default_rng(0), deadline=float("inf"))
+    assert path_length(short) < path_length(qs) - 1e-3
+    assert np.allclose(short[0], qs[0]) and np.allclose(short[-1], qs[-1])
+    rep = validate_path(prob, np.array(short), constraints=(band,))
+    assert rep.ok, rep.reason
+    # a straight joint-space line between the ends would leave the band: shortcutting had to re-project
+    mid = object_pose(prob, (qs[0] + qs[-1]) / 2)
+    assert band.distance(mid) > 1e-3 and len(short) > 2
+
+
+def test_edge_checker_bounds_the_speed_of_every_point():
+    prob = problem(np.zeros(3), np.zeros(3))
+    ec = EdgeChecker(prob)
+    rng = np.random.default_rng(2)
+    for _ in range(40):
+        q0 = rng.uniform(-1.5, 1.5, 3)
+        q1 = q0 + rng.uniform(-0.3, 0.3, 3)
+        M = ec.motion_rate(q0, q1)
+        s = np.linspace(0, 1, 401)
+        # the tool and a point 0.1 m beyond it on the last link (the gripper's reach in LINK_REACH_M)
+        P = []
+        for si in s:
+            T = prob.robot.fk(q0 + (q1 - q0) * si)
+            P.append([T[:3, 3], T[:3, 3] + T[:3, 0] * 0.1])
+        P = np.array(P)
+        speed = np.linalg.norm(np.diff(P, axis=0), axis=2).max() * (len(s) - 1)
+        assert speed <= M * 1.001
+
+
+def test_continuous_joints_are_compared_the_short_way():
+    arm = PlanarArm()
+    arm.continuous = np.array([False, False, True])
+    d = joint_delta(arm, np.array([0, 0, 3.0]), np.array([0, 0, -3.0]))
+    assert np.isclose(d[2], 2 * np.pi - 6.0)
+    P = unwrap_path(arm, [[0, 0, 3.0], [0, 0, -3.0], [0.1, 0, -2.9]])
+    assert np.allclose(np.diff(P[:, 2]), [2 * np.pi - 6.0, 0.1])
+
+
+def planar_box(x, y):
+    """A box the planar arm can move in: z = 0, only yaw free."""
+    return TSR(np.eye(4), np.eye(4), np.array([x, y, [0, 0], [0, 0], [0, 0], [-np.inf, np.inf]]))
+
+
+def _slot_problem_with_chain():
+    """Start in front of the wall beside the slot, goal behind it; the guiding chain: a box in front of the
+    slot, then the slot itself (a 4 mm wide corridor through the 2 cm wall)."""
+    base = problem(np.zeros(3), np.zeros(3))
+    qa = ik_to(base, (0.9, 0.05), np.array([0.3, -0.5, 0.2]))
+    qb = ik_to(base, (1.06, 0.0), qa)
+    approach = planar_box([0.94, 0.99], [-0.002, 0.002])
+    slot = planar_box([0.975, 1.07], [-0.002, 0.002])
+    arm = base.robot
+    cfg_ik = {}
+
+    def ik(T_tool, rng, seed=None):
+        q = project(base, seed if seed is not None else qa, [TSR(T_tool, np.eye(4), np.array([[0, 0]] * 3 + FREE_ROT))])
+        cfg_ik["n"] = cfg_ik.get("n", 0) + 1
+        return q
+
+    return PlanningProblem(robot=arm, checker=SlotWall(arm), q_start=qa, q_goals=[qb], T_tool_object=np.eye(4),
+                           object_radius_m=0.002, clearance_m=0.003, guiding=(None, approach, slot), ik=ik), cfg_ik
+
+
+def test_guided_planner_threads_the_chain_and_validates():
+    prob, calls = _slot_problem_with_chain()
+    res = guided_cbirrt(prob, np.random.default_rng(0), CBiRRTConfig(step_rad=0.05, timeout_s=60, exit_clearance_m=0.0),
+                        use_pose=False, use_guiding=True)
+    assert res.status == "success", res.reason
+    assert calls["n"] > 0  # the chain sampled configurations in the next TSR by IK
+    assert len(res.edge_constraints) == len(res.path) - 1
+    rep = validate_path(prob, res.path, edge_constraints=res.edge_constraints)
+    assert rep.ok, rep.reason
+    # every edge of the last stage stays in the slot's TSR
+    slot = prob.guiding[-1]
+    last = [i for i, c in enumerate(res.edge_constraints) if any(x is slot for x in c)]
+    assert last and all(slot.distance(object_pose(prob, res.path[i + 1])) <= 1e-3 for i in last)
+    again = guided_cbirrt(prob, np.random.default_rng(0), CBiRRTConfig(step_rad=0.05, timeout_s=60, exit_clearance_m=0.0),
+                          use_pose=False, use_guiding=True)
+    assert np.array_equal(res.path, again.path)
+
+
+def test_plan_front_door():
+    prob, _ = _slot_problem_with_chain()
+    with pytest.raises(ValueError, match="unknown planning method"):
+        plan(prob, "teleport", rng=np.random.default_rng(0))
+    with pytest.raises(ValueError, match="Generator"):
+        plan(prob, "cbirrt")
+    from dataclasses import replace
+
+    cup_like = replace(prob, requirement=lambda T: True)
+    r = plan(cup_like, "cbirrt", rng=np.random.default_rng(0))
+    assert r.status == "not_applicable" and "pose constraint" in r.reason
+    r = plan(prob, "cbirrt-guiding", CBiRRTConfig(step_rad=0.05, timeout_s=60, exit_clearance_m=0.0),
+             rng=np.random.default_rng(1))
+    assert r.status == "success" and r.stats["validation"]["ok"]
