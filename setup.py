@@ -30,6 +30,7 @@ setup(
         "pandas>=2.0",
         "example-robot-data>=4.1",
         "matplotlib>=3.7",
+        "ompl>=2.0",
     ],
     extras_require={
         "test": ["pytest>=7", "hypothesis>=6.80"],

@@ -2,10 +2,10 @@
 
 Conservative advancement (the idea of Schwarzer, Saha & Latombe 2005, simplified to a motion bound):
 along a straight joint-space edge, a step that moves no point of the arm or of the held object by more than
-its current distance to the environment cannot reach the environment. Near the passage that distance is
-below the resolution (half the tightest clearance, the issue's requirement), and the edge is checked every
-``resolution_m`` of object motion; far from it the steps grow up to ``coarse_m``, which
-also bounds the resolution of the self-collision checks (the clearance query covers the environment only).
+its current distance to the environment cannot reach the environment. Steps are that distance, at most
+``coarse_m`` (which also bounds the resolution of the self-collision checks: the clearance query covers the
+environment only) and at least a quarter of the resolution (half the tightest clearance, the issue's
+requirement), so no point moves more than the resolution between two checks, and far less in contact.
 Every step ends with the full collision check (self, arm-environment, object-environment, object-robot).
 """
 from __future__ import annotations
@@ -48,11 +48,10 @@ class PlanStats:
 
 class EdgeChecker:
     """Straight-line edge checks in joint space for one problem. ``resolution_m`` defaults to half the
-    problem's tightest clearance (as the validator); ``coarse_m`` caps a step's motion of any point (m); after a clearance
-    below two resolutions, ``fine_steps`` steps are taken at the resolution before the next query."""
+    problem's tightest clearance (as the validator); ``coarse_m`` caps a step's motion of any point (m)."""
 
     def __init__(self, problem: PlanningProblem, resolution_m: float | None = None, coarse_m: float = 0.02,
-                 fine_steps: int = 8, stats: PlanStats | None = None, strict_tol_m: float = 0.0):
+                 stats: PlanStats | None = None, strict_tol_m: float = 0.0):
         self.problem = problem
         # near obstacles the planner checks at the validator's resolution (half the clearance) with a stricter
         # penetration tolerance when the checker takes one: its paths then pass the validation
@@ -64,7 +63,6 @@ class EdgeChecker:
         except TypeError:
             self._tol_kw = {}
         self.coarse = max(float(coarse_m), self.res)
-        self.fine_steps = int(fine_steps)
         self.stats = stats if stats is not None else PlanStats()
         self._clearance = getattr(problem.checker, "clearance", None)
 
@@ -103,24 +101,20 @@ class EdgeChecker:
         if M <= self.res or self._clearance is None:
             n = max(1, int(np.ceil(M / self.res)))
             return not any(self.in_collision(q0 + (q1 - q0) * (k / n)) for k in range(1, n + 1))
-        s, fine_left = 0.0, 0
+        s = 0.0
         d = self._query(q0)
         while True:
-            if fine_left > 0:
-                step = self.res
-                fine_left -= 1
-            else:
-                step = min(self.coarse, max(d, self.res))
-                if d < 2 * self.res:
-                    fine_left = self.fine_steps
+            # conservative advancement: a motion shorter than the clearance cannot reach the environment; in
+            # contact (clearance below the resolution) the step is floored at a quarter of the resolution,
+            # so that a grazing contact the planner steps over stays shallower than the validator's tolerance
+            step = min(self.coarse, max(d, self.res / 4))
             s = min(1.0, s + step / M)
             q = q0 + (q1 - q0) * s
             if self.in_collision(q):
                 return False
             if s >= 1.0:
                 return True
-            if fine_left == 0:
-                d = self._query(q)
+            d = self._query(q)
 
     def clearance(self, q: np.ndarray, max_m: float) -> float:
         """Distance (m) of the arm and object from the environment, capped at ``max_m``; ``max_m`` when the
