@@ -23,16 +23,27 @@ FIELDS = ["task", "method", "seed", "status", "reason", "time_s", "n_waypoints",
           "check_cost_us", "machine"]
 
 
+_CACHE: dict = {}  # per worker process: task name -> (client, scene, learned), kept between trials
+
+
 def _trial(args):
     task_name, method, seed, timeout_s, learned_path = args
+    import pybullet as pb
+
     from pipeline.learning import load_learned
-    from pipeline.planning import CBiRRTConfig
-    from pipeline.planning.runner import plan_task
-    from tasks import get_task
+    from pipeline.planning import CBiRRTConfig, plan, problem_for_task
+    from pipeline.planning.runner import _check_cost_us
+    from tasks import build_scene, get_task
 
     task = get_task(task_name)
-    learned = load_learned(learned_path) if learned_path else None
-    res, info = plan_task(task, learned, method, replace(CBiRRTConfig(), timeout_s=timeout_s), seed=seed)
+    if task_name not in _CACHE:
+        c = pb.connect(pb.DIRECT)
+        _CACHE[task_name] = (c, build_scene(task, c, with_robot=True), load_learned(learned_path) if learned_path else None)
+    _, scene, learned = _CACHE[task_name]
+    rng = np.random.default_rng(seed)
+    prob = problem_for_task(task, scene, learned, rng)
+    res = plan(prob, method, replace(CBiRRTConfig(), timeout_s=timeout_s), rng)
+    info = {"check_cost_us": _check_cost_us(prob)}
     c, t = res.stats.get("counts", {}), res.stats.get("times_s", {})
     return {"task": task_name, "method": method, "seed": seed, "status": res.status, "reason": res.reason,
             "time_s": round(res.time_s, 3), "n_waypoints": 0 if res.path is None else len(res.path),
@@ -74,7 +85,7 @@ def run_trials(tasks, methods, seeds, timeout_s: float, learned_dir: Path, out_c
                 if (t, m, s) not in done:
                     todo.append((t, m, s, timeout_s, str(lp)))
     ctx = mp.get_context("spawn")
-    with ctx.Pool(workers, maxtasksperchild=1) as pool:
+    with ctx.Pool(workers) as pool:
         for k, row in enumerate(pool.imap_unordered(_trial, todo)):
             rows.append(row)
             _write(out_csv, rows)
@@ -99,3 +110,57 @@ def summarize(rows: list[dict]) -> dict:
         d.update(median_s=float(np.median(ts)) if len(ts) else None, mean_s=float(ts.mean()) if len(ts) else None,
                  std_s=float(ts.std()) if len(ts) else None, max_s=float(ts.max()) if len(ts) else None)
     return out
+
+
+def breakdown(rows: list[dict]) -> dict:
+    """Per task: median planning time and the share of it spent in collision checks and clearance queries,
+    with the raw cost of one check measured in the same trials."""
+    out = {}
+    for r in rows:
+        if r["status"] != "success":
+            continue
+        d = out.setdefault(r["task"], {"t": [], "check": [], "clear": [], "proj": [], "ik": [], "n": [], "cost": []})
+        d["t"].append(float(r["time_s"]))
+        d["check"].append(float(r["check_time_s"]))
+        d["clear"].append(float(r["clearance_time_s"]))
+        d["proj"].append(float(r["projection_time_s"]))
+        d["ik"].append(float(r["ik_time_s"]))
+        d["n"].append(float(r["collision_checks"]))
+        d["cost"].append(float(r["check_cost_us"]))
+    res = {}
+    for t, d in out.items():
+        T = np.sum(d["t"])
+        res[t] = {"median_s": float(np.median(d["t"])), "checks_share": float(np.sum(d["check"]) / T),
+                  "clearance_share": float(np.sum(d["clear"]) / T), "projection_share": float(np.sum(d["proj"]) / T),
+                  "ik_share": float(np.sum(d["ik"]) / T), "median_checks": float(np.median(d["n"])),
+                  "raw_check_us": float(np.median(d["cost"])),
+                  "check_us_in_planner": float(1e6 * np.sum(d["check"]) / max(np.sum(d["n"]), 1))}
+    return res
+
+
+def markdown(rows: list[dict]) -> str:
+    """Success and time per task and method, with the planning-time breakdown."""
+    s = summarize(rows)
+    tasks = list(dict.fromkeys(r["task"] for r in rows))
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    lines = ["| task | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
+    for t in tasks:
+        cells = []
+        for m in methods:
+            d = s.get(f"{t}|{m}")
+            if d is None:
+                cells.append("")
+            elif d["not_applicable"]:
+                cells.append("N/A")
+            else:
+                med = "" if d["median_s"] is None else f", median {d['median_s']:.1f} s, mean {d['mean_s']:.1f} +- {d['std_s']:.1f} s"
+                cells.append(f"{d['success']}/{d['n']}{med}")
+        lines.append(f"| {t} | " + " | ".join(cells) + " |")
+    b = breakdown(rows)
+    lines += ["", "| task | median s | checks | clearance queries | projection | IK | median checks | raw check us | check us in planner |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for t, d in b.items():
+        lines.append(f"| {t} | {d['median_s']:.2f} | {d['checks_share']:.0%} | {d['clearance_share']:.0%} | "
+                     f"{d['projection_share']:.0%} | {d['ik_share']:.0%} | {d['median_checks']:.0f} | {d['raw_check_us']:.0f} | "
+                     f"{d['check_us_in_planner']:.0f} |")
+    return "\n".join(lines) + "\n"

@@ -37,6 +37,7 @@ class CBiRRTConfig:
     shortcut_iters: int = 20
     task_space_in_tsr: bool = True  # bounded guiding stages grow in the object's pose space (task_space.py)
     demo_sample_prob: float = 0.5  # task-space targets near a demonstrated pose of the segment (task_space.py)
+    demo_target_prob: float = 0.9  # stage targets (the next TSR) near the demonstrated entry into it
     ts_max_rot_rad: float = 0.15
     join_m: float = 0.003  # trees this close in pose are joined by small joint-space steps
     join_rad: float = 0.1  # task-space targets rotate at most this far from their nearest node

@@ -134,7 +134,7 @@ def bridge_sampler(problem: PlanningProblem, edges: EdgeChecker, cfg: CBiRRTConf
 
 def _region_sampler(problem: PlanningProblem, edges: EdgeChecker, target, prefer, cons: tuple, cfg: CBiRRTConfig,
                     check: bool = True, min_clearance_m: float = 0.0, toward_goal: bool = False,
-                    demo_poses: np.ndarray | None = None):
+                    demo_poses: np.ndarray | None = None, exit_margin: bool = False):
     """Configurations whose object pose is in ``target`` (preferably also in ``prefer``): an object pose
     sampled there, its rotation brought near a reference (the goal's with ``toward_goal``, else the seed
     node's) where the region allows, so that the free rotations of a TSR (a nut's spin) do not make the
@@ -149,13 +149,13 @@ def _region_sampler(problem: PlanningProblem, edges: EdgeChecker, target, prefer
 
     def sample(rng, tree):
         seed = tree.Q[int(rng.integers(len(tree)))] if len(tree) else None
-        T = None
-        if demo_poses is not None and len(demo_poses) and rng.random() < cfg.demo_sample_prob:
+        T, from_demo = None, False
+        if demo_poses is not None and len(demo_poses) and rng.random() < cfg.demo_target_prob:
             # near a demonstrated pose of the next segment: where the demonstration entered it
             Tc = demo_poses[int(rng.integers(len(demo_poses)))].copy()
-            Tc[:3, 3] += rng.normal(0.0, 0.3 * problem.clearance_m, 3)
+            Tc[:3, 3] += rng.normal(0.0, 0.1 * problem.clearance_m, 3)
             if inside(Tc):
-                T = Tc
+                T, from_demo = Tc, True
         for _ in range(30 if T is None else 0):
             Tc = prefer.sample(rng) if (prefer is not None and rng.random() < 0.5) else target.sample(rng)
             if inside(Tc):
@@ -184,7 +184,9 @@ def _region_sampler(problem: PlanningProblem, edges: EdgeChecker, target, prefer
             return None
         if check and edges.in_collision(q):
             return None
-        if min_clearance_m > 0 and edges.clearance(q, min_clearance_m) < min_clearance_m:
+        # a demonstrated pose needs no margin (the demonstration went there), other samples keep one
+        need = 0.0 if (from_demo and not exit_margin) else min_clearance_m
+        if need > 0 and edges.clearance(q, need) < need:
             edges.stats.counts["target_too_close"] += 1
             return None
         return q
@@ -235,7 +237,7 @@ def guided_cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRR
                                            min_clearance_m=cfg.exit_clearance_m if stage.exit_clearance
                                            else cfg.target_clearance_frac * problem.clearance_m,
                                            toward_goal=stage.toward_goal,
-                                           demo_poses=_entry_poses(problem, stage))
+                                           demo_poses=_entry_poses(problem, stage), exit_margin=stage.exit_clearance)
         ts = time.perf_counter()
         in_ts = stage.region is not None and cons is not pose and cfg.task_space_in_tsr
         if in_ts:
