@@ -5,10 +5,8 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import multiprocessing as mp
 import platform
-import time
 from dataclasses import replace
 from pathlib import Path
 

@@ -78,25 +78,31 @@ def test_retime_rejects_a_degenerate_path():
         retime(np.zeros((3, 3)), V)
 
 
-def test_released_nut_stays_on_its_stud():
-    """Insert-nut's last moment: the arm holds the nut seated on the stud, opens and lets go; under gravity
-    the nut must stay within 5 mm / 3 deg of the goal."""
-    from pipeline.execution import ExecConfig, execute
-    from tasks import build_scene, get_task
+def hold_at_goal(task, duration_s=0.3) -> Trajectory:
+    """A trajectory that holds the arm at a goal configuration of the task."""
+    from tasks import build_scene
     from tasks.reach import start_goal_configurations
 
-    task = get_task("insert_nut")
     c = pb.connect(pb.DIRECT)
     try:
         scene = build_scene(task, c, with_robot=True)
         q_goal = start_goal_configurations(scene, np.random.default_rng(0), 1)["goal"][0]
     finally:
         pb.disconnect(c)
-    t = np.arange(0, 0.3, 1e-3)
+    t = np.arange(0, duration_s, 1e-3)
     q = np.repeat(q_goal[None], len(t), axis=0)
     z = np.zeros_like(q)
-    tr = Trajectory(t, q, z, z, "hold", np.ones(7), np.ones(7), meta={"sample_hz": 1000.0})
-    rep = execute(task, tr, ExecConfig(video=False, settle_s=0.2, release_settle_s=1.0))
+    return Trajectory(t, q, z, z, "hold", np.ones(7), np.ones(7), meta={"sample_hz": 1000.0})
+
+
+def test_released_nut_stays_on_its_stud():
+    """Insert-nut's last moment: the arm holds the nut seated on the stud, opens and lets go; under gravity
+    the nut must stay within 5 mm / 3 deg of the goal."""
+    from pipeline.execution import ExecConfig, execute
+    from tasks import get_task
+
+    task = get_task("insert_nut")
+    rep = execute(task, hold_at_goal(task), ExecConfig(video=False, settle_s=0.2, release_settle_s=1.0))
     m = rep.metrics
     assert m["released"] and "rest_error_mm" in m
     assert m["rest_error_mm"] < 5.0 and m["rest_error_deg"] < 3.0, m
@@ -108,21 +114,11 @@ def test_a_nut_released_in_free_air_falls_and_fails():
     from dataclasses import replace
 
     from pipeline.execution import ExecConfig, execute
-    from tasks import build_scene, get_task
-    from tasks.reach import start_goal_configurations
+    from tasks import get_task
 
     task = get_task("remove_nut")
-    c = pb.connect(pb.DIRECT)
-    try:
-        scene = build_scene(task, c, with_robot=True)
-        q_goal = start_goal_configurations(scene, np.random.default_rng(0), 1)["goal"][0]
-    finally:
-        pb.disconnect(c)
-    t = np.arange(0, 0.3, 1e-3)
-    q = np.repeat(q_goal[None], len(t), axis=0)
-    z = np.zeros_like(q)
-    tr = Trajectory(t, q, z, z, "hold", np.ones(7), np.ones(7), meta={"sample_hz": 1000.0})
-    rep = execute(replace(task, release_at_goal=True), tr, ExecConfig(video=False, settle_s=0.2, release_settle_s=0.6))
+    rep = execute(replace(task, release_at_goal=True), hold_at_goal(task),
+                  ExecConfig(video=False, settle_s=0.2, release_settle_s=0.6))
     assert not rep.success and "after release" in rep.reason
 
 

@@ -3,7 +3,6 @@ constrained shortcutting, the edge checker's motion bound, continuous joints, th
 import numpy as np
 import pytest
 
-from mocap_io.transforms import make_pose
 from pipeline.planning import (CBiRRTConfig, EdgeChecker, PlanningProblem, chain_stages, guided_cbirrt, object_pose,
                                path_length, plan, project, shortcut, validate_path)
 from pipeline.planning.problem import joint_delta, unwrap_path

@@ -19,7 +19,7 @@ from .edges import EdgeChecker, PlanStats
 from .problem import PlanningProblem, joint_delta, object_pose, unwrap_path
 from .projection import ProjectionConfig, project
 
-__all__ = ["CBiRRTConfig", "PlanResult", "Tree", "constrained_extend", "connect_trees", "cbirrt"]
+__all__ = ["CBiRRTConfig", "PlanResult", "Tree", "constrained_extend", "connect_trees", "grow_goals", "cbirrt"]
 
 
 @dataclass(frozen=True)
@@ -139,6 +139,17 @@ def constrained_extend(problem: PlanningProblem, edges: EdgeChecker, tree: Tree,
             return i, False
 
 
+def grow_goals(G, S, goal_sampler, cfg: CBiRRTConfig, rng: np.random.Generator, st) -> bool:
+    """Keep sampling goal roots during the search (always while the goal tree is empty); False when there
+    is still no goal to grow toward."""
+    if goal_sampler is not None and (len(G) == 0 or rng.random() < cfg.goal_sample_prob):
+        with st.timed("goal_sampling"):
+            g = goal_sampler(rng, S)
+        if g is not None:
+            G.add(np.asarray(g, dtype=float), -1)
+    return len(G) > 0
+
+
 def connect_trees(problem: PlanningProblem, edges: EdgeChecker, starts: Sequence[np.ndarray],
                   goals: Sequence[np.ndarray], cons: tuple, cfg: CBiRRTConfig, rng: np.random.Generator,
                   deadline: float, sample: Callable[[np.random.Generator, Tree], np.ndarray | None],
@@ -152,12 +163,7 @@ def connect_trees(problem: PlanningProblem, edges: EdgeChecker, starts: Sequence
     it = 0
     while it < cfg.max_iters and time.perf_counter() < deadline:
         it += 1
-        if goal_sampler is not None and (len(G) == 0 or rng.random() < cfg.goal_sample_prob):
-            with st.timed("goal_sampling"):
-                g = goal_sampler(rng, S)
-            if g is not None:
-                G.add(np.asarray(g, dtype=float), -1)
-        if len(G) == 0:
+        if not grow_goals(G, S, goal_sampler, cfg, rng, st):
             continue
         with st.timed("sampling"):
             q_rand = sample(rng, A)

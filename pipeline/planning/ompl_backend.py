@@ -24,12 +24,9 @@ _seeded = False
 
 
 def ompl_available() -> bool:
-    try:
-        import ompl.base  # noqa: F401
-        import ompl.geometric  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    import importlib.util
+
+    return importlib.util.find_spec("ompl") is not None
 
 
 def ompl_rrtconnect(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRRTConfig = CBiRRTConfig()) -> PlanResult:

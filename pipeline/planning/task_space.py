@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from mocap_io.transforms import matrix_to_rotvec, rotvec_to_matrix
-from .cbirrt import CBiRRTConfig
+from .cbirrt import CBiRRTConfig, grow_goals
 from .edges import EdgeChecker
 from .problem import PlanningProblem, joint_delta, unwrap_path
 from .projection import project
@@ -215,12 +215,7 @@ def connect_trees_ts(problem: PlanningProblem, edges: EdgeChecker, starts, goals
     it = 0
     while it < cfg.max_iters and time.perf_counter() < deadline:
         it += 1
-        if goal_sampler is not None and (len(G) == 0 or rng.random() < cfg.goal_sample_prob):
-            with st.timed("goal_sampling"):
-                g = goal_sampler(rng, S)
-            if g is not None:
-                G.add(np.asarray(g, dtype=float), -1)
-        if len(G) == 0:
+        if not grow_goals(G, S, goal_sampler, cfg, rng, st):
             continue
         if demo_poses is not None and len(demo_poses) and rng.random() < cfg.demo_sample_prob:
             T_rand = demo_poses[int(rng.integers(len(demo_poses)))].copy()
