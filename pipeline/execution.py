@@ -5,7 +5,9 @@ The world steps at ``physics_hz`` with gravity; the right arm follows the trajec
 with the URDF's effort limits; every other joint is held where it is; the object is held by a fixed
 constraint at the grasp with the gripper closed on it (the gripper-object contact pairs are filtered, as
 in planning). Tasks that end by letting go (insert nut, hang tire) open the gripper and release the
-constraint, then the object must stay where it was put, under gravity.
+constraint, then the object must stay where it was put, under gravity. Arm-scene contacts count as a
+failure while the arm moves and holds; after the release (the opening fingers may brush the hub) they are
+reported separately and the object's rest pose decides.
 """
 from __future__ import annotations
 
@@ -126,7 +128,7 @@ def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Pat
             ghost_px = px[ok]
         contacts: dict = {}
         max_pen, max_arm_pen, max_track, max_tilt = 0.0, 0.0, 0.0, _tilt_deg(T_obj0)
-        arm_contact_steps = 0
+        arm_contact_steps = release_contact_steps = 0
         phase = "moving"
         goal_err = rest_err = None
         t_wall = time.perf_counter()
@@ -141,7 +143,8 @@ def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Pat
                     goal_err = _pose_err(T_o, task.T_world_goal)
                     if task.release_at_goal:
                         pb.removeConstraint(cid, physicsClientId=c)
-                        a_open = robot.finger_angle_for_opening(task.gripper_opening_m + 0.03)
+                        # open just clear of the object (6 mm): the fingers were not planned wider
+                        a_open = robot.finger_angle_for_opening(task.gripper_opening_m + 0.006)
                         fj = [robot.joint_index[nm] for nm in ("r_gripper_l_finger_joint", "r_gripper_r_finger_joint")
                               if nm in robot.joint_index]
                         pb.setJointMotorControlArray(robot.body, fj, pb.POSITION_CONTROL, targetPositions=[a_open] * len(fj),
@@ -183,7 +186,10 @@ def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Pat
                     d["steps"] += 1
                     d["max_depth_m"] = max(d["max_depth_m"], max(0.0, -cp[8]))
                     d["max_normal_force_n"] = max(d["max_normal_force_n"], float(cp[9]))
-            arm_contact_steps += arm_hit
+            if phase == "released":
+                release_contact_steps += arm_hit
+            else:
+                arm_contact_steps += arm_hit
             T_o = None
             if task.tilt_limit_deg is not None or (k % frame_every == 0 and cfg.video):
                 T_o = pose_from_pq(*pb.getBasePositionAndOrientation(moving, physicsClientId=c))
@@ -211,6 +217,7 @@ def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Pat
                    "max_tracking_error_rad": round(max_track, 5),
                    "goal_error_mm": round(goal_err[0] * 1000, 3), "goal_error_deg": round(goal_err[1], 3),
                    "max_penetration_mm": round(max_pen * 1000, 3), "arm_scene_contact_steps": int(arm_contact_steps),
+                   "arm_scene_contact_steps_after_release": int(release_contact_steps),
                    "max_arm_penetration_mm": round(max_arm_pen * 1000, 3), "contacts": contacts,
                    "released": bool(task.release_at_goal), "held_joints": len(held)}
         if rest_err is not None:
