@@ -21,6 +21,7 @@ import pybullet as pb
 
 from mocap_io.atomic import atomic_write_bytes, atomic_write_text
 from .errors import PipelineError
+from .planning.runner import _json_default
 
 __all__ = ["RunConfig", "RunReport", "StageError", "run_task", "cache_dir"]
 
@@ -82,14 +83,6 @@ def _write_json(path: Path, obj) -> Path:
     return atomic_write_text(path, json.dumps(obj, indent=1, default=_json_default))
 
 
-def _json_default(o):
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, Path):
-        return str(o)
-    return str(o)
 
 
 def run_task(task_name: str, out_dir: Path, cfg: RunConfig = RunConfig(), say=print, bar=None) -> RunReport:
