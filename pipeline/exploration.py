@@ -136,10 +136,14 @@ def _line_free(chk: _Checker, q0, p0, q1, p1, radius: float, res: float) -> bool
         return True
     cap = 20.0 * res
     s = res / L  # the start pose is known to be free
+    ax, ay, az, aw = q0
+    # q0 * (u sin h, cos h) = cos h q0 + sin h (q0 * (u, 0)); the second term once
+    bx, by, bz, bw = aw * ux + ay * uz - az * uy, aw * uy - ax * uz + az * ux, aw * uz + ax * uy - ay * ux, \
+        -ax * ux - ay * uy - az * uz
     while s < 1.0:
         h = 0.5 * s * th
-        sh = math.sin(h)
-        q = _qmul(q0, (ux * sh, uy * sh, uz * sh, math.cos(h)))
+        sh, ch = math.sin(h), math.cos(h)
+        q = (ch * ax + sh * bx, ch * ay + sh * by, ch * az + sh * bz, ch * aw + sh * bw)
         p = [p0[0] + s * dx, p0[1] + s * dy, p0[2] + s * dz]
         rest = L * (1.0 - s)
         c = min(cap, rest)
@@ -154,12 +158,16 @@ def _line_free(chk: _Checker, q0, p0, q1, p1, radius: float, res: float) -> bool
     return True
 
 
-def _draw_rotations(rng: np.random.Generator, n: int, max_angle: float) -> tuple[np.ndarray, np.ndarray]:
-    """n small rotations: uniform random axis, uniform spin in [0, max_angle]; as matrices (n, 3, 3) and
-    xyzw quaternions (n, 4)."""
+def _draw_axis_angles(rng: np.random.Generator, n: int, max_angle: float) -> tuple[np.ndarray, np.ndarray]:
+    """n small rotations: uniform random axis (n, 3), uniform spin in [0, max_angle] (n,)."""
     u = rng.normal(size=(n, 3))
     u /= np.sqrt(np.einsum("ij,ij->i", u, u))[:, None]
-    ang = rng.uniform(0.0, max_angle, n)
+    return u, rng.uniform(0.0, max_angle, n)
+
+
+def _rotations(u: np.ndarray, ang: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations by ang (n,) about unit axes u (n, 3) as matrices (n, 3, 3) and xyzw quaternions (n, 4)."""
+    n = len(ang)
     c, s = np.cos(ang), np.sin(ang)
     # Rodrigues: R = c I + s [u]x + (1 - c) u u^T
     R = (1.0 - c)[:, None, None] * (u[:, :, None] * u[:, None, :])
@@ -180,8 +188,10 @@ def _draw_rotations(rng: np.random.Generator, n: int, max_angle: float) -> tuple
 
 
 def _qmul_left(a: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """a (4,) times each of B (n, 4), xyzw, sign fixed so w >= 0 (:func:`_qmul` on the columns)."""
-    out = np.stack(_qmul(a, B.T), axis=1)
+    """a (4,) times each of B (n, 4), xyzw, sign fixed so w >= 0: :func:`_qmul` as one matrix product."""
+    x, y, z, w = a
+    M = np.array([[w, -z, y, x], [z, w, -x, y], [-y, x, w, z], [-x, -y, -z, w]])  # (a * b) = M b
+    out = B @ M.T
     out[out[:, 3] < 0] *= -1.0
     return out
 
@@ -210,10 +220,10 @@ def _explore_pose(scene, T_world_ref, T_demo, pose_tsr: TSR, cfg: ExplorationCon
         need = min(cfg.n_total_max - len(feas), (cfg.n_feasible_max - n_feas) / max(f_rate, 0.05))
         rate = (accepted + 1.0) / (draws + 1.0)
         batch = int(min(max(1.2 * need / rate + 4, 16), 4096, limit + 1 - draws))
-        dR, dq = _draw_rotations(rng, batch, max_angle)
+        u, ang = _draw_axis_angles(rng, batch, max_angle)
         draws += batch
-        ok = pose_tsr.contains_rotations(dR, 1e-9, left=Rw_demo)
-        dR, dq = dR[ok], dq[ok]
+        ok = pose_tsr.contains_axis_angle(u, ang, 1e-9, left=Rw_demo)
+        dR, dq = _rotations(u[ok], ang[ok])  # matrices only for the candidates the constraint kept
         n_ok = len(dR)
         accepted += n_ok
         if not n_ok:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mocap_io.transforms import inv_pose, make_pose, matrix_to_rpy, rpy_to_matrix
+from mocap_io.transforms import inv_pose, make_pose, matrix_to_rpy, rotvec_to_matrix, rpy_to_matrix
 
 __all__ = ["TSR", "TSRSet", "tsr_to_dict", "tsr_from_dict", "angle_interval_displacement"]
 
@@ -30,6 +30,10 @@ def angle_interval_displacement(a: float, lo: float, hi: float) -> float:
         return 0.0
     above, below = ap - hi, lo + TWO_PI - ap
     return above if above <= below else -below
+
+
+def _axis_angle_matrices(u: np.ndarray, ang: np.ndarray) -> np.ndarray:
+    return rotvec_to_matrix(u * ang[:, None]).reshape(-1, 3, 3)
 
 
 def _rot_displacement(rpy: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -81,6 +85,11 @@ class TSR:
         object.__setattr__(self, "Tw_e", np.array(self.Tw_e, dtype=float))
         object.__setattr__(self, "_T0_w_inv", inv_pose(self.T0_w))
         object.__setattr__(self, "_Tw_e_inv", inv_pose(self.Tw_e))
+        # bounded rotation dimensions, and how far a bounded pitch box lies inside (-pi/2, pi/2)
+        dims = tuple(k for k in range(3) if np.isfinite(B[3 + k]).all())
+        object.__setattr__(self, "_rot_dims", dims)
+        object.__setattr__(self, "_pitch_inside", float(min(np.pi / 2 - B[4, 1], B[4, 0] + np.pi / 2))
+                           if 1 in dims else -np.inf)
 
     # ----------------------------------------------------------------- queries
     def to_w(self, T: np.ndarray) -> np.ndarray:
@@ -133,6 +142,53 @@ class TSR:
             return T
 
         return self._rotations_ok(Rw, np.zeros(len(R)), tol, pose)
+
+    def contains_axis_angle(self, u: np.ndarray, ang: np.ndarray, tol: float = 1e-6,
+                            left: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`contains_rotations` for rotations given as unit axes u (N, 3) and angles ang (N,) rad,
+        R = left @ Rot(u, ang), without building matrices where that is exact: with a bounded pitch box
+        inside (-pi/2, pi/2) by more than tol only the principal rpy triple can be within tol (see
+        :meth:`_rotations_ok`), and its angles need one row and one column of the rotation in TSR
+        coordinates (Rodrigues on vectors). Elsewhere it builds the matrices. Agrees with
+        :meth:`contains_rotations` up to rounding of the angles (~1e-16 rad)."""
+        if np.any(np.isfinite(self.Bw[:3])):
+            raise ValueError("contains_axis_angle needs a TSR with unbounded translation")
+        u, ang = np.asarray(u, dtype=float), np.asarray(ang, dtype=float)
+        dims = self._rot_dims
+        if not dims:
+            return np.ones(len(u), dtype=bool)
+        if self._pitch_inside <= tol:
+            return self.contains_rotations(_axis_angle_matrices(u, ang), tol, left)
+        A = (self._T0_w_inv[:3, :3] if left is None else self._T0_w_inv[:3, :3] @ left).tolist()
+        E = self._Tw_e_inv[:3, :3].tolist()
+        c, s = np.cos(ang), np.sin(ang)
+        ux, uy, uz = u[:, 0], u[:, 1], u[:, 2]
+
+        def rot(v, sg):  # Rot(u, ang) @ v (sg = +1) or its transpose @ v (sg = -1), Rodrigues
+            d = (1.0 - c) * (ux * v[0] + uy * v[1] + uz * v[2])
+            ss = s if sg > 0 else -s
+            return (c * v[0] + ss * (uy * v[2] - uz * v[1]) + d * ux,
+                    c * v[1] + ss * (uz * v[0] - ux * v[2]) + d * uy,
+                    c * v[2] + ss * (ux * v[1] - uy * v[0]) + d * uz)
+
+        r = rot(A[2], -1)  # the third row of A R E is (R^T A[2])^T E
+        m2 = r if E == [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] else \
+            [r[0] * E[0][j] + r[1] * E[1][j] + r[2] * E[2][j] for j in range(3)]
+        d2 = None
+        for k in dims:
+            if k == 0:
+                a = np.arctan2(m2[1], m2[2])
+            elif k == 1:
+                a = np.arcsin(np.minimum(np.maximum(-m2[0], -1.0), 1.0))
+            else:  # the first column of A R E is A (R E[:, 0])
+                w = rot([E[0][0], E[1][0], E[2][0]], 1)
+                a = np.arctan2(A[1][0] * w[0] + A[1][1] * w[1] + A[1][2] * w[2],
+                               A[0][0] * w[0] + A[0][1] * w[1] + A[0][2] * w[2])
+            lo, hi = float(self.Bw[3 + k, 0]), float(self.Bw[3 + k, 1])
+            ap = np.mod(a - lo, TWO_PI)  # in [0, 2 pi) above lo
+            dk = np.minimum(np.maximum(ap - (hi - lo), 0.0), TWO_PI - ap)
+            d2 = dk * dk if d2 is None else d2 + dk * dk
+        return d2 <= tol * tol
 
     def _rotations_ok(self, R: np.ndarray, d2: np.ndarray, tol: float, pose_of) -> np.ndarray:
         """d2 (squared translation displacement) plus the rotation's, for R (N, 3, 3) in TSR coordinates,

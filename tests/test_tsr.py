@@ -130,3 +130,28 @@ def test_contains_rotations_agrees_with_contains_many(rng, pitch_box):
         assert t.contains_rotations(Rw[-3:], 0.3).all()
     with pytest.raises(ValueError, match="unbounded translation"):
         TSR(T0, TE, np.r_[np.zeros((3, 2)), B[3:]]).contains_rotations(Rw)
+
+
+@pytest.mark.parametrize("pitch_box", [(-0.3, 0.2), (1.2, np.pi / 2), (-np.inf, np.inf)])
+@pytest.mark.parametrize("frames", ["identity", "rotated"])
+def test_contains_axis_angle_agrees_with_contains_rotations(rng, pitch_box, frames):
+    """Exploration's test on axis-angle draws (no matrices where the principal rpy triple decides) equals
+    the matrix test, with the left factor, roll and yaw boxes across +-pi, and identity or rotated TSR
+    frames (the third row / first column shortcut must carry both)."""
+    T0_, TE_ = (np.eye(4), np.eye(4)) if frames == "identity" else (T0, TE)
+    for yaw in ([2.5, 3.5], [-np.inf, np.inf]):
+        B = np.array([[-np.inf, np.inf]] * 3 + [[-0.5, 0.5], list(pitch_box), yaw])
+        t = TSR(T0_, TE_, B)
+        centre = 0.5 * (pitch_box[0] + pitch_box[1]) if np.isfinite(pitch_box[0]) else 0.0
+        C = T0_[:3, :3] @ rpy_to_matrix(np.array([0.2, centre, 3.0])) @ TE_[:3, :3]  # inside, in the world
+        L = Rotation.from_rotvec([0.3, -0.2, 0.5]).as_matrix()
+        u = rng.normal(size=(4000, 3))
+        u /= np.linalg.norm(u, axis=1)[:, None]
+        ang = rng.uniform(0.0, 0.9, 4000)
+        R = Rotation.from_rotvec(u * ang[:, None]).as_matrix()
+        for tol in (1e-9, 0.05):
+            a = t.contains_axis_angle(u, ang, tol, left=L.T @ C)
+            assert np.array_equal(a, t.contains_rotations(R, tol, left=L.T @ C))
+            assert 0 < a.sum() < len(a)
+    with pytest.raises(ValueError, match="unbounded translation"):
+        TSR(T0, TE, np.r_[np.zeros((3, 2)), B[3:]]).contains_axis_angle(u, ang)
