@@ -198,3 +198,36 @@ def test_nearest_in_bounds_is_inside_and_no_farther_than_needed():
         assert t.distance(N) < 1e-9
         if t.distance(T) < 1e-12:
             assert np.allclose(N, T)
+
+
+def _elbow_configs(arm, x, y, phi):
+    """Both 3R solutions (elbow up, elbow down) for the tool at (x, y) pointing along phi."""
+    wx, wy = x - arm.L[2] * np.cos(phi), y - arm.L[2] * np.sin(phi)
+    l1, l2 = arm.L[0], arm.L[1]
+    c2 = (wx * wx + wy * wy - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    out = []
+    for s in (1.0, -1.0):
+        q2 = s * np.arccos(c2)
+        q1 = np.arctan2(wy, wx) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
+        out.append(np.array([q1, q2, phi - q1 - q2]))
+    return out
+
+
+def test_task_space_join_prefers_a_node_in_the_same_arm_posture():
+    """Two nodes hold the object at almost the same pose with the elbow up and down: by pose alone the
+    nearest is the elbow-down one; with the joint-space term, the one in the posture of the joining
+    configuration (the trees can then join without swinging the arm inside a passage)."""
+    from pipeline.planning.task_space import PoseTree
+
+    prob = problem(np.zeros(3), np.zeros(3))
+    arm = prob.robot
+    up, _ = _elbow_configs(arm, 0.8, 0.1, 0.3)
+    _, down = _elbow_configs(arm, 0.8005, 0.1, 0.3)
+    assert np.allclose(arm.fk(up)[:2, 3], [0.8, 0.1]) and np.allclose(arm.fk(down)[:2, 3], [0.8005, 0.1])
+    assert np.linalg.norm(up - down) > 1.0
+    tree = PoseTree(prob, [up, down])
+    T = arm.fk(_elbow_configs(arm, 0.801, 0.1, 0.3)[0])
+    q_join = _elbow_configs(arm, 0.801, 0.1, 0.3)[0]  # elbow up
+    assert tree.nearest_pose(T, 0.02) == 1
+    assert tree.nearest_pose(T, 0.02, q_join, 0.02) == 0
+    assert tree.nearest_pose(T, 0.02, _elbow_configs(arm, 0.801, 0.1, 0.3)[1], 0.02) == 1

@@ -42,6 +42,10 @@ class CBiRRTConfig:
     ts_max_rot_rad: float = 0.15
     join_m: float = 0.003  # trees this close in pose are joined by small joint-space steps
     join_rad: float = 0.1  # task-space targets rotate at most this far from their nearest node
+    # connecting the other tree in the task space: its node nearest in pose plus this (m) per radian of
+    # joint-space distance, so it joins from a node in the same arm posture (a null-space swing of the arm
+    # with the object in a millimetre passage almost always collides)
+    join_posture_m_per_rad: float = 0.02
     exit_clearance_m: float = 0.003  # hand-over to/from a free segment: the object at least this clear
     target_clearance_frac: float = 0.3  # other stage targets: at least this fraction of the tightest clearance
     # a chain of guiding stages that has not reached the goal after this long starts over from the start (new

@@ -264,6 +264,13 @@ def _chain_attempt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiR
                 cons = pose
                 goals = [g for g in problem.q_goals if all(c.distance(object_pose(problem, g)) <= tol for c in cons)]
             goal_sampler = _final_goal_sampler(problem, edges, cons, cfg) if problem.sample_goal else None
+            if stage.region is not None and cfg.task_space_in_tsr:
+                # a passage leads to the goal: the goal tree must hold the arm's posture of the stage's start
+                # (the same branch of its self-motion), or the trees meet in pose and cannot join without a
+                # null-space swing of the arm with the object in the passage
+                g = _goal_like(problem, edges, cons, current[0], rng)
+                if g is not None:
+                    goals = [g] + goals
             if not goals and goal_sampler is None:
                 return _fail(t0, stats, stage_info, f"{stage.name}: no goal configuration satisfies the constraints"), False
         else:
@@ -323,6 +330,21 @@ def _entry_poses(problem: PlanningProblem, stage: Stage, share: float = 0.3):
         return None
     P = problem.guiding_poses[k]
     return P[:max(1, int(np.ceil(share * len(P))))] if len(P) else None
+
+
+def _goal_like(problem: PlanningProblem, edges: EdgeChecker, cons: tuple, q_ref: np.ndarray,
+               rng: np.random.Generator):
+    """A goal configuration by IK of the goal pose seeded at ``q_ref`` (damped least squares from there
+    keeps q_ref's posture), when it satisfies ``cons`` and is collision-free; else None."""
+    if problem.ik is None or not problem.q_goals:
+        return None
+    with edges.stats.timed("ik"):
+        q = problem.ik(problem.robot.fk(problem.q_goals[0]), rng, q_ref)
+    tol = problem.constraint_tol
+    if q is None or not all(c.distance(object_pose(problem, q)) <= tol for c in cons) or edges.in_collision(q):
+        return None
+    edges.stats.counts["goal_like_start"] += 1
+    return q
 
 
 def _final_goal_sampler(problem: PlanningProblem, edges: EdgeChecker, cons: tuple, cfg: CBiRRTConfig):

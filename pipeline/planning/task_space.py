@@ -48,15 +48,21 @@ class PoseTree:
         T[:3, :3], T[:3, 3] = self.R[i], self.P[i]
         return T
 
-    def nearest_pose(self, T: np.ndarray, w_rot_m: float) -> int:
+    def nearest_pose(self, T: np.ndarray, w_rot_m: float, q: np.ndarray | None = None, w_q_m: float = 0.0) -> int:
+        """The node nearest to object pose T: position (m) + ``w_rot_m`` x rotation angle; with ``q``, plus
+        ``w_q_m`` x the joint-space distance to q (rad), so that a node holding the object the same way
+        but with the arm in another posture (a swing of the elbow) counts as farther."""
         n = len(self.Q)
         if self._cache is None or len(self._cache[0]) != n:
-            self._cache = (np.array(self.P), np.array(self.R))
-        P, R = self._cache
+            self._cache = (np.array(self.P), np.array(self.R), np.array(self.Q))
+        P, R, Q = self._cache
         dp = np.linalg.norm(P - T[:3, 3], axis=1)
         c = (np.einsum("nij,ij->n", R, T[:3, :3]) - 1.0) / 2.0
         ang = np.arccos(np.clip(c, -1.0, 1.0))
-        return int(np.argmin(dp + w_rot_m * ang))
+        d = dp + w_rot_m * ang
+        if q is not None and w_q_m > 0:
+            d = d + w_q_m * np.linalg.norm(joint_delta(self.problem.robot, q, Q), axis=1)
+        return int(np.argmin(d))
 
     def nearest_q(self, q) -> int:
         return int(np.argmin(np.sum((np.array(self.Q) - q) ** 2, axis=1)))
@@ -229,7 +235,7 @@ def connect_trees_ts(problem: PlanningProblem, edges: EdgeChecker, starts, goals
         T_rand = _local_rotation(A.pose(ia), T_rand, cfg.ts_max_rot_rad)
         ia, _ = ts_extend(problem, edges, A, ia, T_rand, None, cons, cfg, connect=True)
         with st.timed("tree_nearest"):
-            ib = B.nearest_pose(A.pose(ia), w)
+            ib = B.nearest_pose(A.pose(ia), w, A.Q[ia], cfg.join_posture_m_per_rad)
         ib, reached = ts_extend(problem, edges, B, ib, A.pose(ia), A.Q[ia], cons, cfg, connect=True)
         if not reached:
             e = _pose_error(B.pose(ib), A.pose(ia))
