@@ -24,7 +24,7 @@ from mocap_io.transforms import (axis_angle_matrix, make_pose, matrix_to_rotvec,
 from .catalog import PAPER_TASKS, get_task
 from .task import Task
 
-__all__ = ["DemoConfig", "SyntheticDemo", "synthesize_demo", "write_demo", "min_jerk", "DEMO_SEEDS", "demo_goal",
+__all__ = ["DemoConfig", "SyntheticDemo", "synthesize_demo", "write_demo", "min_jerk", "DEMO_SEEDS", "demo_goal", "demo_start",
            "TIRE_DEMO_CARRY_M"]
 
 log = logging.getLogger(__name__)
@@ -76,11 +76,12 @@ class DemoConfig:
     wobble_distance_m: float = 0.05  # the sway grows to full over this distance beyond the passage mouth
 
 
-#: how much farther along the axle than the task's goal the person carries the wheel at the end of the
-#: unhang demonstration (m): the robot's task ends 11 cm beyond the studs' tips, where the exploration's
-#: samples still reach them; a person pulls the wheel well clear, so the demonstration ends in free space
-#: (the hang demonstration starts at the task's start pose: carried from there, its learned passage TSR
-#: came out centimetres wide and the planner failed in it; measured, not understood yet)
+#: how much farther along the axle than the task's goal (unhang) or start (hang) the person carries the
+#: wheel (m): the robot's task ends (starts) 11 cm beyond the studs' tips, where the exploration's samples
+#: still reach them (93-98 % feasible, about the 95 % free threshold); a person moves the wheel well clear,
+#: so the demonstration ends (starts) in free space on every learning seed. (The planner failed on the
+#: carried hang demo until its task-space joins kept the arm's posture: the trees met in pose with the
+#: elbow in two postures.)
 TIRE_DEMO_CARRY_M = 0.10
 
 
@@ -90,6 +91,14 @@ def demo_goal(task: Task) -> np.ndarray:
     if task.name == "unhang_tire":
         return translation([0, 0, TIRE_DEMO_CARRY_M]) @ task.T_ref_goal
     return task.T_ref_goal
+
+
+def demo_start(task: Task) -> np.ndarray:
+    """T_ref_start of a paper task's demonstration: the task's own, except that the hang demonstration
+    starts ``TIRE_DEMO_CARRY_M`` farther from the hub (the person brings the wheel from free space)."""
+    if task.name == "hang_tire":
+        return translation([0, 0, TIRE_DEMO_CARRY_M]) @ task.T_ref_start
+    return task.T_ref_start
 
 
 def _script(task: Task) -> list[Move]:
@@ -152,11 +161,11 @@ def synthesize_demo(task_name: str, seed: int, cfg: DemoConfig = DemoConfig()) -
     dt = 1.0 / cfg.rate_hz
     moves = _script(task)
     # ---- the noiseless path: idle, moves (strokes + pauses), idle
-    poses = [task.T_ref_start[None]]
+    T_cur = demo_start(task)
+    poses = [T_cur[None]]
     engaged_spans, phase_marks = [], []
     n_idle = int(rng.uniform(*cfg.idle_s) * cfg.rate_hz)
-    poses.append(np.repeat(task.T_ref_start[None], n_idle, axis=0))
-    T_cur = task.T_ref_start
+    poses.append(np.repeat(T_cur[None], n_idle, axis=0))
     count = 1 + n_idle
     for mv in moves:
         dur = rng.uniform(*mv.duration_s)
