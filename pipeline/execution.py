@@ -119,7 +119,7 @@ def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Pat
         n_steps = int(np.ceil(t_total * cfg.physics_hz))
         frame_every = max(1, int(round(cfg.physics_hz / cfg.fps)))
         key_steps = set(np.linspace(0, n_steps - 1, cfg.n_keyframes).round().astype(int).tolist()) if cfg.video else set()
-        keyframes, key_labels = [], []
+        keyframes = []  # video frames (they carry their time and phase)
         if cfg.video and out_dir is not None:
             writer = VideoWriter(Path(out_dir) / "execution.mp4", cfg.physics_hz / frame_every, cfg.size_wh)
         ghost_px = None
@@ -204,7 +204,6 @@ def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Pat
                     writer.write(frame)
                 if k in key_steps:
                     keyframes.append(frame)
-                    key_labels.append(f"t = {t:.1f} s, {phase}")
             if progress is not None and k % 60 == 0:
                 progress(k + 1, n_steps)
         T_end = pose_from_pq(*pb.getBasePositionAndOrientation(moving, physicsClientId=c))
@@ -246,7 +245,7 @@ def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Pat
 
                 from mocap_io.atomic import atomic_write_bytes
 
-                ok, buf = cv2.imencode(".png", cv2.cvtColor(montage(keyframes, 3, key_labels), cv2.COLOR_RGB2BGR))
+                ok, buf = cv2.imencode(".png", cv2.cvtColor(montage(keyframes, 3), cv2.COLOR_RGB2BGR))
                 if ok:
                     keys = atomic_write_bytes(Path(out_dir) / "keyframes.png", buf.tobytes())
         return ExecutionReport(not fails, "; ".join(fails), metrics, video, keys,

@@ -72,27 +72,43 @@ def compose_frame(main: np.ndarray, inset: np.ndarray | None, text_lines=(), gho
         H, W = img.shape[:2]
         y0, x0 = 8, W - w - 8
         img[y0:y0 + h, x0:x0 + w] = inset
+        _caption(img[y0:y0 + h, x0:x0 + w], ["close-up"], 4, 4, 0.45, bottom=True)
         cv2.rectangle(img, (x0 - 1, y0 - 1), (x0 + w, y0 + h), (30, 30, 30), 2)
-        cv2.putText(img, "close-up", (x0 + 6, y0 + h - 8), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (20, 20, 20), 1, cv2.LINE_AA)
-    for k, line in enumerate(text_lines):
-        cv2.putText(img, line, (10, 24 + 22 * k), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 3, cv2.LINE_AA)
-        cv2.putText(img, line, (10, 24 + 22 * k), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 1, cv2.LINE_AA)
+    _caption(img, list(text_lines), 8, 8, 0.6)
     return img
 
 
-def montage(frames: list[np.ndarray], cols: int = 3, labels=()) -> np.ndarray:
-    """Frames in a grid (the paper's Fig. 7 keyframes), each labelled."""
+def _caption(img: np.ndarray, lines: list, x: int, y: int, scale: float, bottom: bool = False) -> None:
+    """White text lines on a translucent dark box, its top-left corner at (x, y) (bottom-left with
+    ``bottom``): readable on the light floor and on the dark robot alike."""
     import cv2
 
+    if not lines:
+        return
+    font, pad = cv2.FONT_HERSHEY_SIMPLEX, 5
+    sizes = [cv2.getTextSize(line, font, scale, 1) for line in lines]
+    lh = max(h + b for (_, h), b in sizes) + 4
+    w = max(tw for (tw, _), _ in sizes) + 2 * pad
+    h = lh * len(lines) + 2 * pad - 4
+    if bottom:
+        y = img.shape[0] - y - h
+    y0, y1, x1 = max(0, y), min(img.shape[0], y + h), min(img.shape[1], x + w)
+    box = img[y0:y1, x:x1].astype(np.float32)
+    img[y0:y1, x:x1] = (0.35 * box + 0.65 * 20).astype(np.uint8)
+    for k, (line, ((_, th), _)) in enumerate(zip(lines, sizes)):
+        cv2.putText(img, line, (x + pad, y + pad + th + k * lh), font, scale, (255, 255, 255), 1, cv2.LINE_AA)
+
+
+def montage(frames: list[np.ndarray], cols: int = 3, labels=()) -> np.ndarray:
+    """Frames in a grid (the paper's Fig. 7 keyframes), each with its label (bottom left) when given."""
     h, w = frames[0].shape[:2]
     rows = int(np.ceil(len(frames) / cols))
     out = np.full((rows * h, cols * w, 3), 255, np.uint8)
     for k, f in enumerate(frames):
         r, c = divmod(k, cols)
         tile = f.copy()
-        if k < len(labels):
-            cv2.putText(tile, labels[k], (10, h - 14), cv2.FONT_HERSHEY_SIMPLEX, 0.7, (0, 0, 0), 3, cv2.LINE_AA)
-            cv2.putText(tile, labels[k], (10, h - 14), cv2.FONT_HERSHEY_SIMPLEX, 0.7, (255, 255, 255), 1, cv2.LINE_AA)
+        if k < len(labels) and labels[k]:
+            _caption(tile, [labels[k]], 8, 8, 0.7, bottom=True)
         out[r * h:(r + 1) * h, c * w:(c + 1) * w] = tile
     return out
 
