@@ -6,8 +6,8 @@ Throughput has two baselines: ``raw_check_us``, one contact check at (perturbed)
 bare replay of exactly the queries that the exploration of every 4th pose made (contact checks and
 capped distance queries). ``loop_ratio_vs_replay`` is that exploration loop's time over its replay (the
 cost of everything around the PyBullet calls); ``wall_ratio_vs_replay`` is the whole learning run's
-exploration CPU time (wall x workers, worker start-up and load imbalance included) per query over the
-replay's time per query."""
+exploration CPU time (wall x the processes that explored, worker start-up and load imbalance included) per
+query over the replay's time per query."""
 from __future__ import annotations
 
 import itertools
@@ -66,17 +66,19 @@ def bench_task(name: str, seed: int = 0, workers: int = 2) -> dict:
     bounds = [float(L.times_s[s]) for s, _ in L.segments[1:]]
     err = min(abs(b - passage) for b in bounds) if bounds else float("inf")
     wall = L.meta["exploration_wall_s"]
+    procs = L.meta.get("exploration_processes", workers)  # helpers start only for long explorations
     return {"task": name, "segments": [list(s) for s in L.segments], "boundary_times_s": bounds,
             "passage_time_s": passage, "boundary_error_s": err, "boundary_error_fraction": err / dur,
             "demo_duration_s": dur, "learning_time_s": L.timings_s["total"], "timings_s": L.timings_s,
             "n_checks": L.meta["n_checks"], "raw_check_us": raw * 1e6,
-            "exploration_cpu_per_check_us": wall * workers / L.meta["n_checks"] * 1e6,
-            "throughput_ratio_vs_raw": wall * workers / L.meta["n_checks"] / raw,
+            "exploration_processes": procs,
+            "exploration_cpu_per_check_us": wall * procs / L.meta["n_checks"] * 1e6,
+            "throughput_ratio_vs_raw": wall * procs / L.meta["n_checks"] / raw,
             "replay": {"poses": len(every4), "queries": rep["n_queries"],
                        "explore_s": rep["explore_s"], "replay_s": rep["replay_s"],
                        "replay_us_per_query": replay_per_query * 1e6},
             "loop_ratio_vs_replay": rep["overhead_ratio"],
-            "wall_ratio_vs_replay": wall * workers / L.meta["n_checks"] / replay_per_query,
+            "wall_ratio_vs_replay": wall * procs / L.meta["n_checks"] / replay_per_query,
             "pose_constraint_rpy_bounds": [[None if not np.isfinite(v) else float(v) for v in r]
                                            for r in L.pose_constraint.Bw[3:]],
             "guiding": ["free" if t is None else "TSR" for _, t in L.guiding]}

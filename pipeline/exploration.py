@@ -37,7 +37,10 @@ class ExplorationConfig:
     rotation_rim_factor: float = 2.0  # ... this many translation half-widths
     translation_scale: float = 0.25  # cube half-width = scale x the object's radius
     max_neighbors: int = 4  # connection attempts per sample
-    n_workers: int = 2
+    n_workers: int = 2  # at most this many processes (this one and n_workers - 1 helpers)
+    # helpers start once the jobs left would take this process longer than this (s) at its pace so far: a
+    # helper takes ~0.5-1 s to start (imports, its own scene), more than a cheap exploration (the cup's) lasts
+    helper_min_work_s: float = 1.5
     max_resample: int = 50  # draws per accepted sample before giving up on the pose constraint
     reject_unreachable: bool = False  # drop samples the PR2 cannot hold (IK with the grasp); ~30x a check
 
@@ -61,6 +64,7 @@ class ExplorationResult:
     ratios: np.ndarray = field(default_factory=lambda: np.zeros(0))
     n_checks: int = 0
     wall_time_s: float = 0.0
+    n_processes: int = 1  # processes that explored (this one and the helpers started)
 
 
 def object_radius(task) -> float:
@@ -380,10 +384,12 @@ def _child_loop(task_name: str, with_reach: bool, jobs: list, counter, results):
         _worker_close()
 
 
-def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> None:
-    """Run the jobs in this process and ``cfg.n_workers - 1`` helper processes that share one job counter:
-    this process starts on the jobs at once while the helpers start up (spawn takes ~0.5 s), and whoever is
-    free takes the next job. Each pose has its own seed, so who ran it does not matter."""
+def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
+    """Run the jobs in this process and up to ``cfg.n_workers - 1`` helper processes that share one job
+    counter; whoever is free takes the next job. The helpers start as soon as the jobs left, at this
+    process's pace so far, would take more than ``cfg.helper_min_work_s`` (a helper's start-up, ~0.5-1 s,
+    costs more than it saves on a short exploration); this process keeps working while they start. Each
+    pose has its own seed, so who ran it does not matter. Returns the number of processes that ran."""
     from queue import Empty
 
     from .errors import LearningError
@@ -391,10 +397,7 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> None:
     ctx = mp.get_context("spawn")
     counter = ctx.Value("i", 0)
     results = ctx.Queue()
-    procs = [ctx.Process(target=_child_loop, args=(task.name, cfg.reject_unreachable, jobs, counter, results),
-                         daemon=True) for _ in range(max(0, cfg.n_workers - 1))]
-    for p in procs:
-        p.start()
+    procs: list = []
     done = 0
 
     def take_result(kind, val):
@@ -406,10 +409,17 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> None:
 
     try:
         _worker_init(task.name, cfg.reject_unreachable)
+        t0 = time.perf_counter()
         while (j := _take(counter)) < len(jobs):
             on_batch(_worker_run(jobs[j]))
             done += 1
-            while True:  # collect what the helpers finished meanwhile
+            # the work left at this process's pace so far (jobs differ: free-space poses are cheap)
+            if not procs and cfg.n_workers > 1 and (time.perf_counter() - t0) / done * (len(jobs) - done) > cfg.helper_min_work_s:
+                procs = [ctx.Process(target=_child_loop, args=(task.name, cfg.reject_unreachable, jobs, counter, results),
+                                     daemon=True) for _ in range(cfg.n_workers - 1)]
+                for p in procs:
+                    p.start()
+            while procs:  # collect what the helpers finished meanwhile
                 try:
                     take_result(*results.get_nowait())
                 except Empty:
@@ -429,6 +439,7 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> None:
             p.join(timeout=5.0)
             if p.is_alive():
                 p.terminate()
+    return 1 + len(procs)
 
 
 def _scales(task, cfg: ExplorationConfig) -> tuple[float, float, float]:
@@ -453,10 +464,11 @@ def explore(task, T_ref_demo: np.ndarray, pose_tsr: TSR, cfg: ExplorationConfig 
         if progress:
             progress(len(results), n)
 
-    _run_jobs(task, jobs, cfg, on_batch)
+    n_proc = _run_jobs(task, jobs, cfg, on_batch)
     poses = [results[i] for i in range(n)]
     return ExplorationResult(poses=poses, ratios=np.array([p.ratio for p in poses]),
-                             n_checks=sum(p.n_checks for p in poses), wall_time_s=time.perf_counter() - t0)
+                             n_checks=sum(p.n_checks for p in poses), wall_time_s=time.perf_counter() - t0,
+                             n_processes=n_proc)
 
 
 def explore_logged(task, T_ref_demo: np.ndarray, indices, pose_tsr: TSR,

@@ -117,7 +117,7 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
     timings["guiding"] = time.perf_counter() - t0
     timings["total"] = sum(timings.values())
     meta = {"seed_exploration": seed, "n_checks": ex.n_checks,
-            "exploration_wall_s": ex.wall_time_s, "k": seg.k, "source": demo.source,
+            "exploration_wall_s": ex.wall_time_s, "exploration_processes": ex.n_processes, "k": seg.k, "source": demo.source,
             "config": json.loads(json.dumps(asdict(cfg), default=float))}
     return LearnedConstraints(task=task.name, pose_constraint=pose, segments=seg.segments, ratios=ex.ratios,
                               smoothed=seg.smoothed, staircase=seg.staircase, guiding=tuple(guiding),

@@ -73,7 +73,9 @@ def nut_demo():
 def test_learn_is_reproducible_and_independent_of_the_worker_count(nut_demo):
     task = get_task("remove_nut")
     a = learn(task, nut_demo, FAST, np.random.default_rng(5))
-    b = learn(task, nut_demo, replace(FAST, exploration=replace(FAST.exploration, n_workers=2)), np.random.default_rng(5))
+    two = replace(FAST.exploration, n_workers=2, helper_min_work_s=0.0)  # a helper however short the work
+    b = learn(task, nut_demo, replace(FAST, exploration=two), np.random.default_rng(5))
+    assert a.meta["exploration_processes"] == 1 and b.meta["exploration_processes"] == 2
     assert np.array_equal(a.ratios, b.ratios) and a.segments == b.segments
     assert np.allclose(a.pose_constraint.Bw, b.pose_constraint.Bw, equal_nan=True)
 
