@@ -38,7 +38,7 @@ class ExplorationConfig:
     translation_scale: float = 0.25  # cube half-width = scale x the object's radius
     max_neighbors: int = 4  # connection attempts per sample
     n_workers: int = 2  # at most this many processes (this one and n_workers - 1 helpers)
-    # helpers start once the jobs left would take this process longer than this (s) at its pace so far: a
+    # helpers start once the jobs left would take this process longer than this (s) at its last job's pace: a
     # helper takes ~0.5-1 s to start (imports, its own scene), more than a cheap exploration (the cup's) lasts
     helper_min_work_s: float = 1.5
     max_resample: int = 50  # draws per accepted sample before giving up on the pose constraint
@@ -386,8 +386,8 @@ def _child_loop(task_name: str, with_reach: bool, jobs: list, counter, results):
 
 def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
     """Run the jobs in this process and up to ``cfg.n_workers - 1`` helper processes that share one job
-    counter; whoever is free takes the next job. The helpers start as soon as the jobs left, at this
-    process's pace so far, would take more than ``cfg.helper_min_work_s`` (a helper's start-up, ~0.5-1 s,
+    counter; whoever is free takes the next job. The helpers start as soon as the jobs left, at the pace
+    of this process's last job, would take more than ``cfg.helper_min_work_s`` (a helper's start-up, ~0.5-1 s,
     costs more than it saves on a short exploration); this process keeps working while they start. Each
     pose has its own seed, so who ran it does not matter. Returns the number of processes that ran."""
     from queue import Empty
@@ -409,12 +409,15 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
 
     try:
         _worker_init(task.name, cfg.reject_unreachable)
-        t0 = time.perf_counter()
+        t_last = time.perf_counter()
         while (j := _take(counter)) < len(jobs):
             on_batch(_worker_run(jobs[j]))
             done += 1
-            # the work left at this process's pace so far (jobs differ: free-space poses are cheap)
-            if not procs and cfg.n_workers > 1 and (time.perf_counter() - t0) / done * (len(jobs) - done) > cfg.helper_min_work_s:
+            # the work left at the pace of the last job (jobs differ: free-space poses are cheap, and the hang
+            # demonstration reaches its passage only at the end)
+            t_now, last_s = time.perf_counter(), time.perf_counter() - t_last
+            t_last = t_now
+            if not procs and cfg.n_workers > 1 and last_s * (len(jobs) - done) > cfg.helper_min_work_s:
                 procs = [ctx.Process(target=_child_loop, args=(task.name, cfg.reject_unreachable, jobs, counter, results),
                                      daemon=True) for _ in range(cfg.n_workers - 1)]
                 for p in procs:
