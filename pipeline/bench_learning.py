@@ -66,7 +66,7 @@ def bench_task(name: str, seed: int = 0, workers: int = 2) -> dict:
     bounds = [float(L.times_s[s]) for s, _ in L.segments[1:]]
     err = min(abs(b - passage) for b in bounds) if bounds else float("inf")
     wall = L.meta["exploration_wall_s"]
-    procs = L.meta.get("exploration_processes", workers)  # helpers start only for long explorations
+    procs = L.meta["exploration_processes"]  # helpers start only for long explorations
     return {"task": name, "segments": [list(s) for s in L.segments], "boundary_times_s": bounds,
             "passage_time_s": passage, "boundary_error_s": err, "boundary_error_fraction": err / dur,
             "demo_duration_s": dur, "learning_time_s": L.timings_s["total"], "timings_s": L.timings_s,

@@ -415,8 +415,8 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
             done += 1
             # the work left at the pace of the last job (jobs differ: free-space poses are cheap, and the hang
             # demonstration reaches its passage only at the end)
-            t_now, last_s = time.perf_counter(), time.perf_counter() - t_last
-            t_last = t_now
+            t_now = time.perf_counter()
+            last_s, t_last = t_now - t_last, t_now
             if not procs and cfg.n_workers > 1 and last_s * (len(jobs) - done) > cfg.helper_min_work_s:
                 procs = [ctx.Process(target=_child_loop, args=(task.name, cfg.reject_unreachable, jobs, counter, results),
                                      daemon=True) for _ in range(cfg.n_workers - 1)]

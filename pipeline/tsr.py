@@ -85,7 +85,8 @@ class TSR:
         object.__setattr__(self, "Tw_e", np.array(self.Tw_e, dtype=float))
         object.__setattr__(self, "_T0_w_inv", inv_pose(self.T0_w))
         object.__setattr__(self, "_Tw_e_inv", inv_pose(self.Tw_e))
-        # bounded rotation dimensions, and how far a bounded pitch box lies inside (-pi/2, pi/2)
+        # bounded rotation dimensions (a full turn was made unbounded above), and how far a bounded pitch
+        # box lies inside (-pi/2, pi/2) (-inf when pitch is unbounded)
         dims = tuple(k for k in range(3) if np.isfinite(B[3 + k]).all())
         object.__setattr__(self, "_rot_dims", dims)
         object.__setattr__(self, "_pitch_inside", float(min(np.pi / 2 - B[4, 1], B[4, 0] + np.pi / 2))
@@ -194,7 +195,7 @@ class TSR:
         """d2 (squared translation displacement) plus the rotation's, for R (N, 3, 3) in TSR coordinates,
         against tol; rows near the pitch singularity are decided by the scalar path on ``pose_of(i)``."""
         B = self.Bw
-        dims = [k for k in range(3) if np.isfinite(B[3 + k]).all() and B[3 + k, 1] - B[3 + k, 0] < TWO_PI]
+        dims = self._rot_dims
 
         def rot_d2(a):
             out = np.zeros(len(a))
@@ -206,8 +207,7 @@ class TSR:
                 out += dk * dk
             return out
 
-        lo_p, hi_p = B[4]
-        if 1 in dims and min(np.pi / 2 - hi_p, lo_p + np.pi / 2) > tol:
+        if self._pitch_inside > tol:
             # the alternative triple's pitch (pi - pitch) lies outside a pitch box inside (-pi/2, pi/2)
             # by more than tol, so only the principal triple can be within tol: a row with one angle more
             # than tol outside its bounds is out; the others (few, for a tight box) get the exact sum

@@ -332,18 +332,26 @@ def _entry_poses(problem: PlanningProblem, stage: Stage, share: float = 0.3):
     return P[:max(1, int(np.ceil(share * len(P))))] if len(P) else None
 
 
+def _seeded_goal(problem: PlanningProblem, edges: EdgeChecker, cons: tuple, T_goal_tool: np.ndarray,
+                 q_seed: np.ndarray, rng: np.random.Generator):
+    """IK of the goal tool pose seeded at ``q_seed`` (damped least squares from there keeps its posture),
+    when collision-free and within ``cons``; else None."""
+    with edges.stats.timed("ik"):
+        q = problem.ik(T_goal_tool, rng, q_seed)
+    if q is None or edges.in_collision(q):
+        return None
+    tol = problem.constraint_tol
+    return q if all(c.distance(object_pose(problem, q)) <= tol for c in cons) else None
+
+
 def _goal_like(problem: PlanningProblem, edges: EdgeChecker, cons: tuple, q_ref: np.ndarray,
                rng: np.random.Generator):
-    """A goal configuration by IK of the goal pose seeded at ``q_ref`` (damped least squares from there
-    keeps q_ref's posture), when it satisfies ``cons`` and is collision-free; else None."""
+    """A goal configuration in the posture of ``q_ref`` (:func:`_seeded_goal`), or None."""
     if problem.ik is None or not problem.q_goals:
         return None
-    with edges.stats.timed("ik"):
-        q = problem.ik(problem.robot.fk(problem.q_goals[0]), rng, q_ref)
-    tol = problem.constraint_tol
-    if q is None or not all(c.distance(object_pose(problem, q)) <= tol for c in cons) or edges.in_collision(q):
-        return None
-    edges.stats.counts["goal_like_start"] += 1
+    q = _seeded_goal(problem, edges, cons, problem.robot.fk(problem.q_goals[0]), q_ref, rng)
+    if q is not None:
+        edges.stats.counts["goal_like_start"] += 1
     return q
 
 
@@ -354,16 +362,11 @@ def _final_goal_sampler(problem: PlanningProblem, edges: EdgeChecker, cons: tupl
     T_goal_tool = problem.robot.fk(problem.q_goals[0]) if problem.q_goals else None
 
     def sample(rng, tree):
+        if T_goal_tool is not None and problem.ik is not None and len(tree) and rng.random() < 0.7:
+            return _seeded_goal(problem, edges, cons, T_goal_tool, tree.Q[int(rng.integers(len(tree)))], rng)
         with edges.stats.timed("ik"):
-            if T_goal_tool is not None and problem.ik is not None and len(tree) and rng.random() < 0.7:
-                q = problem.ik(T_goal_tool, rng, tree.Q[int(rng.integers(len(tree)))])
-                if q is not None and edges.in_collision(q):
-                    q = None
-            else:
-                q = problem.sample_goal(rng)
-        if q is None:
-            return None
-        if not all(c.distance(object_pose(problem, q)) <= tol for c in cons):
+            q = problem.sample_goal(rng)
+        if q is None or not all(c.distance(object_pose(problem, q)) <= tol for c in cons):
             return None
         return q
 
