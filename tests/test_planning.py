@@ -157,6 +157,12 @@ def test_plan_front_door():
     r = plan(prob, "cbirrt-guiding", CBiRRTConfig(step_rad=0.05, timeout_s=60, exit_clearance_m=0.0),
              rng=np.random.default_rng(1))
     assert r.status == "success" and r.stats["validation"]["ok"]
+    # a failure names where the search stalled: an unguided plan has no segments to name
+    no_time = CBiRRTConfig(step_rad=0.05, timeout_s=1e-6, exit_clearance_m=0.0)
+    r = plan(prob, "cbirrt", no_time, rng=np.random.default_rng(0))
+    assert r.status == "failure" and r.reason.startswith("no path from the start into the goal")
+    r = plan(prob, "cbirrt-guiding", no_time, rng=np.random.default_rng(0))
+    assert r.status == "failure" and r.reason.startswith("no path from segment 0 -> 1 into segment 1's guiding TSR")
 
 
 class SlotWallWithDistance(SlotWall):

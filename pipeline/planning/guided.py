@@ -307,7 +307,8 @@ def _chain_attempt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiR
         stage_info.append(info)
         if path is None:
             where = "the goal" if last else f"segment {stage.segment + 1}'s guiding TSR"
-            return _fail(t0, stats, stage_info, f"no path from {stage.name} into {where} within the time limit "
+            src = stage.name if len(stages) > 1 else "the start"  # a lone stage has no segments to name
+            return _fail(t0, stats, stage_info, f"no path from {src} into {where} within the time limit "
                                                 f"({cfg.timeout_s:.0f} s, {info['iterations']} iterations)"), True
         n0 = len(path)
         path = shortcut(problem, edges, path, cons, cfg, rng, deadline, task_space=in_ts)
