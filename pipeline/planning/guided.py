@@ -223,7 +223,8 @@ def guided_cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRR
     stats = PlanStats()
     edges = EdgeChecker(problem, coarse_m=cfg.coarse_m, stats=stats)
     pose = tuple(problem.constraints) if use_pose else ()
-    stages = chain_stages(problem.guiding if use_guiding else (), pose, exit_margin_m=2 * cfg.exit_clearance_m)
+    guiding = [None if t is None else dilated(t, cfg.guiding_margin_m) for t in problem.guiding] if use_guiding else ()
+    stages = chain_stages(guiding, pose, exit_margin_m=2 * cfg.exit_clearance_m)
     base = bridge_sampler(problem, edges, cfg) if sampler == "bridge" else uniform_sampler(problem)
     budget = cfg.restart_after_s if (cfg.restart_after_s and len(stages) > 1) else None
     attempts = 0
