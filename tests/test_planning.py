@@ -1,5 +1,7 @@
 """The planner's logic on the tiny analytic arm of test_planning_foundations (no PyBullet): the TSR chain,
 constrained shortcutting, the edge checker's motion bound, continuous joints, the plan() front door."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -127,8 +129,8 @@ def _slot_problem_with_chain():
 
 def test_guided_planner_threads_the_chain_and_validates():
     prob, calls = _slot_problem_with_chain()
-    res = guided_cbirrt(prob, np.random.default_rng(0), CBiRRTConfig(step_rad=0.05, timeout_s=60, exit_clearance_m=0.0),
-                        use_pose=False, use_guiding=True)
+    exact = CBiRRTConfig(step_rad=0.05, timeout_s=60, exit_clearance_m=0.0, guiding_margin_m=0.0)
+    res = guided_cbirrt(prob, np.random.default_rng(0), exact, use_pose=False, use_guiding=True)
     assert res.status == "success", res.reason
     assert calls["n"] > 0  # the chain sampled configurations in the next TSR by IK
     assert len(res.edge_constraints) == len(res.path) - 1
@@ -138,9 +140,16 @@ def test_guided_planner_threads_the_chain_and_validates():
     slot = prob.guiding[-1]
     last = [i for i, c in enumerate(res.edge_constraints) if any(x is slot for x in c)]
     assert last and all(slot.distance(object_pose(prob, res.path[i + 1])) <= 1e-3 for i in last)
-    again = guided_cbirrt(prob, np.random.default_rng(0), CBiRRTConfig(step_rad=0.05, timeout_s=60, exit_clearance_m=0.0),
-                          use_pose=False, use_guiding=True)
+    again = guided_cbirrt(prob, np.random.default_rng(0), exact, use_pose=False, use_guiding=True)
     assert np.array_equal(res.path, again.path)
+    # with a guiding margin the stages plan in the TSRs widened by it (translation only), and validate so
+    wide = guided_cbirrt(prob, np.random.default_rng(0), replace(exact, guiding_margin_m=0.002), use_pose=False,
+                         use_guiding=True)
+    assert wide.status == "success" and validate_path(prob, wide.path, edge_constraints=wide.edge_constraints).ok
+    used = {id(x): x for c in wide.edge_constraints for x in c}.values()
+    assert not any(x is slot for x in used)
+    assert any(np.allclose(x.Bw[:3], slot.Bw[:3] + [[-0.002, 0.002]]) and np.array_equal(x.Bw[3:], slot.Bw[3:])
+               and np.array_equal(x.T0_w, slot.T0_w) for x in used if isinstance(x, TSR))
 
 
 def test_plan_front_door():
@@ -149,8 +158,6 @@ def test_plan_front_door():
         plan(prob, "teleport", rng=np.random.default_rng(0))
     with pytest.raises(ValueError, match="Generator"):
         plan(prob, "cbirrt")
-    from dataclasses import replace
-
     cup_like = replace(prob, requirement=lambda T: True)
     r = plan(cup_like, "cbirrt", rng=np.random.default_rng(0))
     assert r.status == "not_applicable" and "pose constraint" in r.reason
