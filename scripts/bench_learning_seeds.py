@@ -32,8 +32,6 @@ def main() -> int:
               f"--seeds {a.learning_seeds} --runs {a.runs})", file=sys.stderr)
         return 2
 
-    from dataclasses import replace
-
     import pybullet as pb
 
     from mocap_io.atomic import atomic_write_text
@@ -43,7 +41,7 @@ def main() -> int:
     from pipeline.planning.runner import plan_task
     from tasks import build_scene, get_task
 
-    cfg = replace(CBiRRTConfig(), timeout_s=a.timeout_s)
+    cfg = CBiRRTConfig(timeout_s=a.timeout_s)
     rows, commit = [], git_commit()
     for t in TASK_NAMES:
         task = get_task(t)

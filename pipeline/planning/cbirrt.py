@@ -49,7 +49,7 @@ class CBiRRTConfig:
     # every bounded guiding TSR is widened by this in translation: its box is the box of the demonstrated
     # positions in its RVD frame, where a demonstration that runs diagonally through the frame leaves the
     # start or goal pose in a corner with a few tenths of a millimetre of room across the motion
-    # (hang_tire learned with seed 1: 0.3 mm, no plan in 4 of 4 seeds; with 1-2 mm, solved in about 1 s)
+    # (hang_tire learned with seed 1: 0.3 mm, no plan on 5 of 5 seeds; with 1-2 mm, solved in about 1 s)
     guiding_margin_m: float = 0.002
     exit_clearance_m: float = 0.003  # hand-over to/from a free segment: the object at least this clear
     target_clearance_frac: float = 0.3  # other stage targets: at least this fraction of the tightest clearance
