@@ -23,10 +23,15 @@ from mocap_io.atomic import atomic_write_bytes, atomic_write_text
 from .errors import PipelineError
 from .planning.runner import _json_default
 
-__all__ = ["RunConfig", "RunReport", "StageError", "run_task", "cache_dir", "cached_learn"]
+__all__ = ["RunConfig", "RunReport", "StageError", "run_task", "cache_dir", "cached_learn", "bench_run_dir"]
 
 log = logging.getLogger(__name__)
 VERSION = "0.1.0"
+
+
+def bench_run_dir(runs: Path, task_name: str, seed: int, retimer: str) -> Path:
+    """The folder of one end-to-end benchmark run (``scripts/bench_execution.py``) under ``runs``."""
+    return Path(runs) / f"{task_name}-s{seed}-{retimer}"
 
 
 @dataclass(frozen=True)

@@ -99,17 +99,14 @@ def _caption(img: np.ndarray, lines: list, x: int, y: int, scale: float, bottom:
         cv2.putText(img, line, (x + pad, y + pad + th + k * lh), font, scale, (255, 255, 255), 1, cv2.LINE_AA)
 
 
-def montage(frames: list[np.ndarray], cols: int = 3, labels=()) -> np.ndarray:
-    """Frames in a grid (the paper's Fig. 7 keyframes), each with its label (bottom left) when given."""
+def montage(frames: list[np.ndarray], cols: int = 3) -> np.ndarray:
+    """Frames in a grid (the paper's Fig. 7 keyframes); each frame carries its own caption."""
     h, w = frames[0].shape[:2]
     rows = int(np.ceil(len(frames) / cols))
     out = np.full((rows * h, cols * w, 3), 255, np.uint8)
     for k, f in enumerate(frames):
         r, c = divmod(k, cols)
-        tile = f.copy()
-        if k < len(labels) and labels[k]:
-            _caption(tile, [labels[k]], 8, 8, 0.7, bottom=True)
-        out[r * h:(r + 1) * h, c * w:(c + 1) * w] = tile
+        out[r * h:(r + 1) * h, c * w:(c + 1) * w] = f
     return out
 
 

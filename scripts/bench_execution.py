@@ -18,7 +18,7 @@ FIELDS = ["task", "seed", "retimer", "success", "failed_stage", "reason", "demon
 def main() -> int:
     from mocap_io.atomic import atomic_write_text
     from pipeline.benchmark import cpu_times, git_commit, steal_share
-    from pipeline.run import RunConfig, StageError, run_task
+    from pipeline.run import RunConfig, StageError, bench_run_dir, run_task
     from tasks import TASK_NAMES
 
     ap = argparse.ArgumentParser(description=__doc__)
@@ -36,7 +36,7 @@ def main() -> int:
             for rt in a.retimers.split(","):
                 if (t, s, rt) in done:
                     continue
-                out = a.runs / f"{t}-s{s}-{rt}"
+                out = bench_run_dir(a.runs, t, s, rt)
                 row = {"task": t, "seed": s, "retimer": rt}
                 c0 = cpu_times()
                 try:

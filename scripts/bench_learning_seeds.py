@@ -25,7 +25,10 @@ def main() -> int:
     a = ap.parse_args()
     if a.learning_seeds < 1 or a.plan_seeds < 1 or a.timeout_s <= 0:
         ap.error("--learning-seeds and --plan-seeds must be >= 1, --timeout-s positive")
-    files = {(t, k): a.runs / f"{t}-s{k}-toppra" / "learned.json" for t in TASK_NAMES for k in range(a.learning_seeds)}
+    from pipeline.run import bench_run_dir
+
+    files = {(t, k): bench_run_dir(a.runs, t, k, "toppra") / "learned.json"
+             for t in TASK_NAMES for k in range(a.learning_seeds)}
     missing = [str(f) for f in files.values() if not f.exists()]
     if missing:
         print(f"error: {len(missing)} learned.json missing, first {missing[0]} (run bench_execution.py "
