@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ._table import Source
 from .canonical import write_canonical
 from .errors import MocapFormatError
 from .motive import read_motive, write_motive
@@ -27,11 +28,9 @@ _DEFAULT_UP = {"motive": "y", "vicon": "z", "qualisys": "z", "ros1": "z", "ros2"
 
 def detect_format(path) -> str:
     """The export format, from the file's first lines (not its name)."""
-    from ._common import read_text
-
-    path = Path(path)
-    text = read_text(path)
-    lines = [l for l in text.splitlines()[:50] if l.strip()]
+    src = Source.open(path)
+    path = src.path
+    lines = [line for _, line in src.head_lines(50) if line.strip()]
     if not lines:
         raise MocapFormatError(path, "empty file")
     first = lines[0]
@@ -66,7 +65,8 @@ def detect_format(path) -> str:
 def read(path, format: str = "auto", up: str | None = None, units: str | None = None, **kwargs) -> Take:
     """Read a mocap export. ``format``: ``"auto"`` or one of :data:`FORMATS`. ``up``: the source world's up
     axis (default: the format's own: Motive Y-up, the others Z-up). ``units``: override or supply the length
-    unit (``m``, ``cm``, ``mm``) where the format allows."""
+    unit (``m``, ``cm``, ``mm``) where the format allows; formats with a fixed unit (ROS and TUM metres,
+    Qualisys millimetres) refuse any other. Every malformed input raises :class:`MocapFormatError`."""
     path = Path(path)
     if format != "auto" and format not in FORMATS:
         raise ValueError(f"format must be 'auto' or one of {', '.join(FORMATS)}; not {format!r}")
@@ -78,10 +78,8 @@ def read(path, format: str = "auto", up: str | None = None, units: str | None = 
         return read_vicon(path, units=units, up=up, **kwargs)
     if fmt == "qualisys":
         return read_qualisys(path, units=units, up=up, **kwargs)
-    if units not in (None, "m", "auto") and fmt in ("ros1", "ros2"):
-        raise ValueError(f"{fmt} messages are in metres; units={units!r} does not apply")
     if fmt == "ros1":
-        return read_ros1(path, up=up, **kwargs)
+        return read_ros1(path, up=up, units=units, **kwargs)
     if fmt == "ros2":
-        return read_ros2(path, up=up, **kwargs)
+        return read_ros2(path, up=up, units=units, **kwargs)
     return read_tum(path, up=up, units=units, **kwargs)

@@ -1,50 +1,54 @@
 """Qualisys QTM 6D TSV export: ``KEY<TAB>value`` header lines (NO_OF_FRAMES, FREQUENCY, BODY_NAMES,
 DATA_INCLUDED 6D, ...), a column header ``Frame Time X Y Z Roll Pitch Yaw Residual Rot[0] .. Rot[8]``
 repeated per body (labels may carry the body name), then data. Positions in millimetres; ``Rot[0..8]``
-is the rotation matrix in column-major order; QTM's world is Z-up. Missing bodies are NaN or all zeros."""
+is the rotation matrix in column-major order; QTM's world is Z-up. Missing bodies are NaN or all zeros.
+Frames count from 1 and the ``Time`` column from 0: times are taken from the ``Time`` column."""
 from __future__ import annotations
 
+import logging
 import re
-from pathlib import Path
 
 import numpy as np
 
-from ._common import UNIT_SCALE, check_args, make_track, read_text, to_float
+from ._common import (UNIT_SCALE, check_args, drop_repeats, fixed_units, frame_jumps, frame_numbers, make_track,
+                      no_rows, times_from_column, unique_names)
+from ._table import Source, read_numeric
 from .errors import MocapFormatError
 from .take import Take, TakeMetadata
 
 __all__ = ["read_qualisys"]
 
+log = logging.getLogger(__name__)
+
 _FIELD = re.compile(r"^(?:(?P<body>.+?)[ _])?(?P<f>X|Y|Z|Roll|Pitch|Yaw|Residual|Rot\[(?P<k>\d)\])$")
+_BODY_FIELDS = ["X", "Y", "Z"] + [f"Rot[{k}]" for k in range(9)]
 
 
-def read_qualisys(path, units: str | None = None, up: str = "z") -> Take:
-    check_args(units, up)
-    path = Path(path)
-    lines = read_text(path).splitlines()
+def _header(src: Source) -> tuple[dict[str, list[str]], int, int, list[str]]:
+    """Metadata keys, the column header's 1-based row and byte offset of the next row, and its cells."""
     meta: dict[str, list[str]] = {}
-    head_idx = None
-    for i, line in enumerate(lines):
-        cells = line.rstrip("\r\n").split("\t")
-        if cells and cells[0].strip() in ("Frame", "Time") or (len(cells) > 2 and cells[0] == "Frame"):
-            head_idx = i
-            break
-        if cells and re.fullmatch(r"[A-Z_0-9]+", cells[0].strip() or "-"):
-            meta[cells[0].strip()] = [c.strip() for c in cells[1:]]
+    lines = src.head_lines(256)
+    for i, (off, line) in enumerate(lines):
+        cells = line.split("\t")
+        first = cells[0].strip()
+        if first in ("Frame", "Time"):
+            nxt = lines[i + 1][0] if i + 1 < len(lines) else _after(src, off)
+            return meta, i + 1, nxt, [c.strip() for c in cells]
+        if re.fullmatch(r"[A-Z_0-9]+", first or "-"):
+            meta[first] = [c.strip() for c in cells[1:]]
         elif line.strip():
-            raise MocapFormatError(path, f"unexpected header line {line[:40]!r}", row=i + 1)
+            raise MocapFormatError(src.path, f"unexpected header line {line[:40]!r}", row=i + 1)
     if "DATA_INCLUDED" not in meta and "BODY_NAMES" not in meta:
-        raise MocapFormatError(path, "not a Qualisys QTM 6D TSV export (no DATA_INCLUDED / BODY_NAMES)", row=1)
-    if head_idx is None:
-        raise MocapFormatError(path, "truncated header: no column header line starting with 'Frame'")
-    names = [n for n in meta.get("BODY_NAMES", []) if n]
-    try:
-        rate = float(meta.get("FREQUENCY", ["nan"])[0])
-    except ValueError:
-        raise MocapFormatError(path, "FREQUENCY is not a number", row=1) from None
-    head = [c.strip() for c in lines[head_idx].split("\t")]
-    frame_col = head.index("Frame") if "Frame" in head else None
-    time_col = head.index("Time") if "Time" in head else None
+        raise MocapFormatError(src.path, "not a Qualisys QTM 6D TSV export (no DATA_INCLUDED / BODY_NAMES)", row=1)
+    raise MocapFormatError(src.path, "truncated header: no column header line starting with 'Frame'")
+
+
+def _after(src: Source, off: int) -> int:
+    nl = src.raw.find(b"\n", off)
+    return len(src.raw) if nl < 0 else nl + 1
+
+
+def _groups(head: list[str]) -> list[dict[str, int]]:
     groups: list[dict[str, int]] = []
     for j, lab in enumerate(head):
         m = _FIELD.match(lab)
@@ -55,35 +59,75 @@ def read_qualisys(path, units: str | None = None, up: str = "z") -> Take:
             groups.append({})
         if groups:
             groups[-1][f] = j
-    if len(names) < len(groups):
-        names += [f"body{k + 1}" for k in range(len(names), len(groups))]
-    unit = units if units not in (None, "auto") else "mm"  # QTM exports 6D positions in millimetres
-    scale = UNIT_SCALE[unit]
-    data = [(i + head_idx + 2, l.split("\t")) for i, l in enumerate(lines[head_idx + 1:]) if l.strip()]
-    n = len(data)
-    need = max([j for g in groups for j in g.values()] + [0])
-    mat = np.full((n, len(head)), np.nan)
-    for k, (rown, cells) in enumerate(data):
-        if len(cells) <= need:
-            raise MocapFormatError(path, f"row has {len(cells)} cells but the header promises {need + 1}", row=rown)
-        for j in [c for c in (frame_col, time_col) if c is not None] + [j for g in groups for j in g.values()]:
-            mat[k, j] = to_float(cells[j], path, rown, f"column {j + 1} ({head[j]})")
-    frames = mat[:, frame_col].astype(np.int64) if frame_col is not None else np.arange(n)
-    if frame_col is not None and np.any(~np.isfinite(mat[:, frame_col])):
-        raise MocapFormatError(path, "missing frame number")
-    times = frames / rate if np.isfinite(rate) and rate > 0 else (mat[:, time_col] if time_col is not None else frames * np.nan)
+    return groups
+
+
+def _rate(path, meta) -> float:
+    try:
+        rate = float((meta.get("FREQUENCY") or ["nan"])[0])
+    except ValueError:
+        raise MocapFormatError(path, "FREQUENCY is not a number", row=1) from None
+    if np.isfinite(rate) and not 0 < rate <= 1e6:
+        raise MocapFormatError(path, f"FREQUENCY {rate:g} is out of range (above 0, at most 1e6 Hz)", row=1)
+    return rate
+
+
+def read_qualisys(path, units: str | None = None, up: str = "z") -> Take:
+    """Read a QTM 6D TSV export. Times come from its ``Time`` column; positions are millimetres (the
+    format's fixed unit: ``units`` may only confirm it)."""
+    check_args(units, up)
+    src = Source.open(path)
+    path = src.path
+    fixed_units(path, units, "mm", "Qualisys 6D TSV positions")
+    meta, head_row, data_offset, head = _header(src)
+    if "DATA_INCLUDED" not in meta and "BODY_NAMES" not in meta:
+        raise MocapFormatError(path, "not a Qualisys QTM 6D TSV export (no DATA_INCLUDED / BODY_NAMES)", row=1)
+    rate = _rate(path, meta)
+    included = " ".join(meta.get("DATA_INCLUDED", [])).upper()
+    groups = _groups(head)
+    names = [n for n in meta.get("BODY_NAMES", []) if n]
+    notes: list[str] = []
+    if "6D" not in included and not groups:
+        notes.append(f"a Qualisys {included or 'non-6D'} export holds no rigid body: export 6D data")
+    elif len(names) != len(groups):
+        raise MocapFormatError(path, f"BODY_NAMES lists {len(names)} bodies but the column header has "
+                                     f"{len(groups)}", row=head_row)
+    for name, g in zip(names, groups):
+        missing = [f for f in _BODY_FIELDS if f not in g]
+        if missing:
+            raise MocapFormatError(path, f"body {name!r} lacks columns {', '.join(missing)}", row=head_row)
+    frame_col = head.index("Frame") if "Frame" in head else None
+    time_col = head.index("Time") if "Time" in head else None
+    cols = sorted({c for c in (frame_col, time_col) if c is not None} | {j for g in groups for j in g.values()})
+    blk = read_numeric(src, data_offset, head_row + 1, cols, [head[j] for j in cols], sep="\t")
+    no_rows(path, len(blk.rows), "after the column header", row=head_row)
+    col = {c: k for k, c in enumerate(cols)}
+    frames = (frame_numbers(path, blk.values[:, col[frame_col]], blk.rows) if frame_col is not None
+              else np.arange(len(blk.rows)))
+    keep, warnings = drop_repeats(path, frames, blk.rows, blk.values, "frame")
+    V, rows, frames = blk.values[keep], blk.rows[keep], frames[keep]
+    if time_col is not None:
+        times, more = times_from_column(path, V[:, col[time_col]], frames, rate, rows, "Time")
+        notes += more
+    elif np.isfinite(rate):
+        times = (frames - 1) / rate  # QTM counts frames from 1
+    else:
+        raise MocapFormatError(path, "neither FREQUENCY nor a Time column", row=1)
+    notes += frame_jumps(frames, rows)
+    names, renamed = unique_names(names)
+    warnings += renamed
     bodies = {}
     for name, g in zip(names, groups):
-        missing = [f for f in ["X", "Y", "Z"] + [f"Rot[{k}]" for k in range(9)] if f not in g]
-        if missing:
-            raise MocapFormatError(path, f"body {name!r} lacks columns {', '.join(missing)}", row=head_idx + 1)
-        rot = mat[:, [g[f"Rot[{k}]"] for k in range(9)]]
-        R = rot.reshape(n, 3, 3).transpose(0, 2, 1)  # column-major: Rot[0..2] is the first column
-        err = mat[:, g["Residual"]] if "Residual" in g else None
-        bodies[name] = make_track(name, frames, times, mat[:, [g["X"], g["Y"], g["Z"]]], R, scale, up, err, path=path)
+        R = V[:, [col[g[f"Rot[{k}]"]] for k in range(9)]].reshape(-1, 3, 3).transpose(0, 2, 1)  # column-major
+        err = V[:, col[g["Residual"]]] if "Residual" in g else None
+        P = V[:, [col[g["X"]], col[g["Y"]], col[g["Z"]]]]
+        bodies[name] = make_track(name, frames, times, P, R, UNIT_SCALE["mm"], up, err, path=path, rows=rows)
+    for w in warnings:
+        log.warning("%s: %s", path, w)
     md = TakeMetadata(format="qualisys", version=(meta.get("FILE_VERSION") or [""])[0], capture_rate_hz=rate,
-                      export_rate_hz=rate, units=unit, units_source="argument" if units not in (None, "auto") else
-                      "QTM 6D TSV positions are millimetres", rotation_type="matrix (column-major)", up_axis=up,
-                      start_frame=int(frames[0]) if n else 0, capture_start_time=" ".join(meta.get("TIME_STAMP", [])),
-                      source_path=str(path), notes=() if bodies else ("no rigid body in the file",))
+                      export_rate_hz=rate, units="mm", units_source="QTM 6D TSV positions are millimetres",
+                      rotation_type="matrix (column-major)", up_axis=up, start_frame=int(frames[0]),
+                      capture_start_time=" ".join(meta.get("TIME_STAMP", [])), source_path=str(path),
+                      notes=tuple(notes + ([] if bodies else ["no rigid body in the file"])),
+                      warnings=tuple(warnings), time_source="Time column" if time_col is not None else "frame / FREQUENCY")
     return Take(bodies=bodies, metadata=md)

@@ -5,6 +5,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .transforms import pose_from_pq
+
 __all__ = ["RigidBodyTrack", "TakeMetadata", "Take"]
 
 
@@ -12,7 +14,7 @@ __all__ = ["RigidBodyTrack", "TakeMetadata", "Take"]
 class RigidBodyTrack:
     """One rigid body's pose over the exported frames.
 
-    ``times_s`` (N,) absolute take time in seconds (frame / export rate); ``positions_m`` (N, 3)
+    ``times_s`` (N,) take time in seconds (the file's own time column, see ``TakeMetadata.time_source``); ``positions_m`` (N, 3)
     and ``quaternions_xyzw`` (N, 4) in the Z-up world, NaN where ``valid`` (N,) is False
     (occluded: never invented). ``mean_marker_error_m`` (N,) when the file has it, else NaN.
     """
@@ -41,16 +43,25 @@ class RigidBodyTrack:
     @property
     def longest_gap_frames(self) -> int:
         """Longest run of consecutive invalid frames."""
-        best = run = 0
-        for v in self.valid:
-            run = 0 if v else run + 1
-            best = max(best, run)
-        return best
+        gaps = np.diff(np.concatenate([[-1], np.flatnonzero(self.valid), [len(self.valid)]])) - 1
+        return int(gaps.max()) if len(gaps) else 0
+
+    @property
+    def longest_gap_s(self) -> float:
+        """Longest time without a tracked frame: from the last tracked frame before a gap to the first one
+        after it, less one frame period (0 when nothing is missing)."""
+        idx = np.flatnonzero(self.valid)
+        t = self.times_s
+        if len(t) < 2:
+            return 0.0
+        dt = float(np.median(np.diff(t)))
+        if not len(idx):
+            return float(t[-1] - t[0] + dt)
+        edges = np.concatenate([[t[0] - dt], t[idx], [t[-1] + dt]])
+        return float(max(np.max(np.diff(edges)) - dt, 0.0))
 
     def poses(self) -> np.ndarray:
         """(N, 4, 4) poses ``T_world_body``; NaN where occluded."""
-        from .transforms import pose_from_pq
-
         T = np.full((len(self.times_s), 4, 4), np.nan)
         if np.any(self.valid):
             T[self.valid] = pose_from_pq(self.positions_m[self.valid], self.quaternions_xyzw[self.valid])
@@ -74,7 +85,9 @@ class TakeMetadata:
     capture_start_time: str = ""
     source_path: str = ""
     frozen_runs: tuple = ()  # (body, first_frame, n_frames) of exactly repeated poses
-    notes: tuple = ()
+    notes: tuple = ()  # what the reader found and did, one line each
+    warnings: tuple = ()  # what changed the data (dropped repeats, renamed bodies), one line each
+    time_source: str = ""  # where the times come from
 
 
 @dataclass(frozen=True)

@@ -272,9 +272,16 @@ def quat_continuous(q_xyzw: np.ndarray, valid: np.ndarray | None = None) -> np.n
     q = np.array(q_xyzw, dtype=float, copy=True)
     if valid is None:
         valid = np.all(np.isfinite(q), axis=1)
-    prev = None
-    for i in np.flatnonzero(valid):
-        if prev is not None and np.dot(q[i], prev) < 0:
-            q[i] = -q[i]
-        prev = q[i]
+    idx = np.flatnonzero(valid)
+    if len(idx) < 2:
+        return q
+    v = q[idx]
+    d = np.einsum("ij,ij->i", v[1:], v[:-1])  # dot of each valid row with the previous valid row, unflipped
+    # row i is flipped when the previous row, as flipped, points away: the flips compose as a running
+    # parity of the negative dots, which restarts (unflipped) where a dot is exactly 0
+    neg = np.concatenate([[0], np.cumsum(d < 0)])
+    restart = np.concatenate([[True], d == 0])
+    base = np.maximum.accumulate(np.where(restart, np.arange(len(v)), 0))
+    flip = ((neg - neg[base]) % 2).astype(bool)
+    q[idx[flip]] *= -1.0
     return q

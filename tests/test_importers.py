@@ -35,7 +35,7 @@ def test_motive_1_21_two_blank_label_cells_quaternion_metres():
 
 def test_motive_1_22_euler_without_rotation_type_needs_units():
     p = F["motive_v1.22_2rigidbodies_euler_noRotType_mm_60of240Hz_markers"]
-    with pytest.raises(MocapFormatError, match="no 'Length Units' key: pass units="):
+    with pytest.raises(MocapFormatError, match="no .Length Units. key: pass --units m, cm or mm"):
         read(p)
     t = read(p, units="mm")
     md = t.metadata
