@@ -62,20 +62,22 @@ def detect_format(path) -> str:
                                  "6D TSV, ROS1 'rostopic echo -p' CSV, ROS2 'topic echo --csv', TUM)", row=1)
 
 
-def read(path, format: str = "auto", up: str | None = None, units: str | None = None, **kwargs) -> Take:
+def read(path, format: str = "auto", up: str | None = None, units: str | None = None, markers: bool = True,
+         **kwargs) -> Take:
     """Read a mocap export. ``format``: ``"auto"`` or one of :data:`FORMATS`. ``up``: the source world's up
     axis (default: the format's own: Motive Y-up, the others Z-up). ``units``: override or supply the length
     unit (``m``, ``cm``, ``mm``) where the format allows; formats with a fixed unit (ROS and TUM metres,
-    Qualisys millimetres) refuse any other. Every malformed input raises :class:`MocapFormatError`."""
+    Qualisys millimetres) refuse any other. ``markers=False`` skips the marker columns (Motive) and
+    sections (Vicon ``Trajectories``). Every malformed input raises :class:`MocapFormatError`."""
     path = Path(path)
     if format != "auto" and format not in FORMATS:
         raise ValueError(f"format must be 'auto' or one of {', '.join(FORMATS)}; not {format!r}")
     fmt = detect_format(path) if format == "auto" else format
     up = up or _DEFAULT_UP[fmt]
     if fmt == "motive":
-        return read_motive(path, units=units, up=up, **kwargs)
+        return read_motive(path, units=units, up=up, markers=markers, **kwargs)
     if fmt == "vicon":
-        return read_vicon(path, units=units, up=up, **kwargs)
+        return read_vicon(path, units=units, up=up, markers=markers, **kwargs)
     if fmt == "qualisys":
         return read_qualisys(path, units=units, up=up, **kwargs)
     if fmt == "ros1":

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import argparse
+import logging
+import os
 import sys
 
 from . import FORMATS, MocapFormatError, read, write_canonical
@@ -40,27 +42,47 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _info(take) -> None:
+    md = take.metadata
+    print(f"file      {md.source_path}")
+    print(f"format    {md.format} {md.version}".rstrip())
+    print(f"rates     capture {md.capture_rate_hz:g} Hz, export {md.export_rate_hz:g} Hz")
+    print(f"times     from the {md.time_source or 'file'}")
+    print(f"units     {md.units or '?'} ({md.units_source}); up axis {md.up_axis} (converted to Z-up)")
+    print(f"rotation  {md.rotation_type or '-'}")
+    if not take.bodies:
+        print("bodies    none: the file has no rigid body" + (f" ({len(take.markers)} markers)" if take.markers else ""))
+    for b in take.bodies.values():
+        n = len(b.times_s)
+        dur = b.times_s[-1] - b.times_s[0] if n else 0.0
+        print(f"body      {b.name!r}: {n} frames, {dur:.3f} s from {b.times_s[0] if n else 0:.3f} s, "
+              f"tracked {b.tracked_fraction:.1%}, longest gap {b.longest_gap_frames} frames ({b.longest_gap_s:.3f} s)")
+    runs: dict[str, list[tuple[int, int]]] = {}
+    for name, first, count in md.frozen_runs:
+        runs.setdefault(name, []).append((first, count))
+    for name, rr in runs.items():
+        first, count = max(rr, key=lambda r: r[1])
+        print(f"frozen    {name!r}: {len(rr)} run{'s' if len(rr) > 1 else ''} of identical poses, "
+              f"{sum(c for _, c in rr)} frames (longest {count} from frame {first})")
+    for n in md.notes:
+        print(f"note      {n}")
+
+
+def _warn(take) -> None:
+    for w in take.metadata.warnings:
+        print(f"warning: {take.metadata.source_path}: {w}", file=sys.stderr)
+
+
 def main(argv=None) -> int:
     a = _parser().parse_args(argv)
+    lib = logging.getLogger("mocap_io")  # the warnings are printed below, once, as "warning:" lines
+    lib.addHandler(logging.NullHandler())
+    lib.propagate = False
     try:
-        take = read(a.input, format=a.format, up=a.up, units=a.units)
+        take = read(a.input, format=a.format, up=a.up, units=a.units, markers=a.cmd == "info")
+        _warn(take)
         if a.cmd == "info":
-            md = take.metadata
-            print(f"file      {md.source_path}")
-            print(f"format    {md.format} {md.version}".rstrip())
-            print(f"rates     capture {md.capture_rate_hz:g} Hz, export {md.export_rate_hz:g} Hz")
-            print(f"units     {md.units or '?'} ({md.units_source}); up axis {md.up_axis} (converted to Z-up)")
-            print(f"rotation  {md.rotation_type or '-'}")
-            if not take.bodies:
-                print("bodies    none: the file has no rigid body" + (f" ({len(take.markers)} markers)" if take.markers else ""))
-            for b in take.bodies.values():
-                dur = b.times_s[-1] - b.times_s[0] if len(b.times_s) else 0.0
-                print(f"body      {b.name!r}: {len(b.times_s)} frames, {dur:.3f} s from {b.times_s[0] if len(b.times_s) else 0:.3f} s, "
-                      f"tracked {b.tracked_fraction:.1%}, longest gap {b.longest_gap_frames} frames")
-            for name, first, count in md.frozen_runs:
-                print(f"frozen    {name!r}: {count} identical poses from frame {first}")
-            for n in md.notes:
-                print(f"note      {n}")
+            _info(take)
             return 0
         if not take.bodies:
             raise MocapFormatError(a.input, "no rigid body in the file: nothing to convert"
@@ -77,12 +99,10 @@ def main(argv=None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. `info ... | head`: the reader left, nothing to report
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except OSError as e:
-        print(f"error: {a.input}: {e}", file=sys.stderr)
+        print(f"error: {a.input}: {e.strerror or e}", file=sys.stderr)
         return 2
 
 

@@ -4,8 +4,9 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
+from typing import BinaryIO, Callable
 
-__all__ = ["atomic_write_text", "atomic_write_bytes", "umask_mode"]
+__all__ = ["atomic_write_text", "atomic_write_bytes", "atomic_write_with", "umask_mode"]
 
 
 def umask_mode() -> int:
@@ -17,12 +18,18 @@ def umask_mode() -> int:
 
 def atomic_write_bytes(path, data: bytes) -> Path:
     """Write ``data`` to ``path`` so that readers see the old file or the whole new one, never a part."""
+    return atomic_write_with(path, lambda fh: fh.write(data))
+
+
+def atomic_write_with(path, write: Callable[[BinaryIO], object]) -> Path:
+    """Call ``write(fh)`` on a binary temporary file beside ``path``, then rename it over ``path``; on
+    any exception the temporary file is removed and ``path`` is left as it was."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+            write(fh)
         os.chmod(tmp, umask_mode())
         os.replace(tmp, path)
     except BaseException:

@@ -1,42 +1,55 @@
 """The canonical pose CSV: ``time,body,x,y,z,qx,qy,qz,qw`` (metres, Z-up, scalar-last quaternions), one
-row per body per exported frame in frame order, empty pose cells where the body was occluded."""
+row per body per exported frame in time order, empty pose cells where the body was occluded.
+
+Values are rounded to 9 decimals (1 nm, 1e-9 of a quaternion component) and printed in their shortest
+form; the whole table is written by one pyarrow call, with no Python step per row."""
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pa_csv
 
-from .atomic import atomic_write_text
+from .atomic import atomic_write_with
 from .take import Take
 from .transforms import quat_continuous
 
 __all__ = ["write_canonical", "CANONICAL_HEADER"]
 
 CANONICAL_HEADER = "time,body,x,y,z,qx,qy,qz,qw"
+_STRUCTURAL = (",", '"', "\n", "\r")
 
 
-def _fmt(v: float) -> str:
-    return "" if not np.isfinite(v) else f"{v:.9g}"
+def _table(take: Take, names: list[str]) -> pa.Table:
+    tracks = [take.body(n) for n in names]  # raises KeyError naming the body
+    t = np.concatenate([tr.times_s for tr in tracks]) if tracks else np.empty(0)
+    k = np.concatenate([np.full(len(tr.times_s), j, dtype=np.int32) for j, tr in enumerate(tracks)]) if tracks \
+        else np.empty(0, dtype=np.int32)
+    i = np.concatenate([np.arange(len(tr.times_s)) for tr in tracks]) if tracks else np.empty(0, dtype=np.int64)
+    P = np.concatenate([tr.positions_m for tr in tracks]) if tracks else np.empty((0, 3))
+    Q = np.concatenate([quat_continuous(tr.quaternions_xyzw, tr.valid) for tr in tracks]) if tracks \
+        else np.empty((0, 4))
+    valid = np.concatenate([tr.valid for tr in tracks]) if tracks else np.empty(0, dtype=bool)
+    order = np.lexsort((i, k, t))  # time, then the body's order, then the body's own row order
+    PQ, missing = np.round(np.hstack([P, Q])[order], 9), ~valid[order]
+    body = pa.DictionaryArray.from_arrays(pa.array(k[order], type=pa.int32()), pa.array(names, type=pa.string()))
+    cols = {"time": pa.array(np.round(t[order], 9)), "body": body}
+    for c, name in enumerate(CANONICAL_HEADER.split(",")[2:]):
+        cols[name] = pa.array(PQ[:, c], mask=missing)
+    return pa.table(cols)
 
 
 def write_canonical(take: Take, path, bodies: list[str] | None = None) -> Path:
     """Write the take (or the named ``bodies``) as canonical CSV, atomically. Quaternion signs are
-    continuous within each tracked run; frames of all bodies are interleaved in time order."""
-    names = bodies or take.body_names
-    tracks = [take.body(n) for n in names]  # raises KeyError naming the body
-    rows = []
-    for k, tr in enumerate(tracks):
-        q = quat_continuous(tr.quaternions_xyzw, tr.valid)
-        for i in range(len(tr.times_s)):
-            rows.append((tr.times_s[i], k, i, tr.positions_m[i], q[i], tr.valid[i]))
-    rows.sort(key=lambda r: (r[0], r[1], r[2]))
-    buf = io.StringIO()
-    buf.write(CANONICAL_HEADER + "\n")
-    for t, k, _, p, q, v in rows:
-        name = names[k]
-        if any(c in name for c in ',"\n'):
-            name = '"' + name.replace('"', '""') + '"'
-        cells = [f"{t:.6f}", name] + ([_fmt(x) for x in p] + [_fmt(x) for x in q] if v else [""] * 7)
-        buf.write(",".join(cells) + "\n")
-    return atomic_write_text(path, buf.getvalue())
+    continuous within each tracked run; frames of all bodies are interleaved in time order. Body names
+    with a comma, quote or line break are quoted (RFC 4180)."""
+    names = list(bodies or take.body_names)
+    table = _table(take, names)
+    quoting = "needed" if any(c in n for n in names for c in _STRUCTURAL) else "none"
+
+    def write(fh) -> None:
+        fh.write((CANONICAL_HEADER + "\n").encode())
+        pa_csv.write_csv(table, fh, pa_csv.WriteOptions(include_header=False, quoting_style=quoting))
+
+    return atomic_write_with(path, write)

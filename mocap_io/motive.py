@@ -216,7 +216,8 @@ def _columns(path, h: _Header, groups: dict) -> tuple[int | None, list[int], lis
     cols = sorted({0} | ({time_col} if time_col is not None else set())
                   | {j for (t, _, _), g in groups.items() for j in g.values()})
     lab = lambda r, j: r[j].strip() if j < len(r) else ""  # noqa: E731
-    labels = [f"{lab(h.names, j) or h.axis[j]} {h.axis[j]}".strip() for j in cols]
+    labels = [h.axis[j] if j in (0, time_col) else f"{lab(h.names, j)} {lab(h.cats, j)} {h.axis[j]}".strip()
+              for j in cols]
     return time_col, cols, labels
 
 

@@ -87,7 +87,8 @@ def read_qualisys(path, units: str | None = None, up: str = "z") -> Take:
     groups = _groups(head)
     names = [n for n in meta.get("BODY_NAMES", []) if n]
     notes: list[str] = []
-    if "6D" not in included and not groups:
+    if included and "6D" not in included:
+        groups = []
         notes.append(f"a Qualisys {included or 'non-6D'} export holds no rigid body: export 6D data")
     elif len(names) != len(groups):
         raise MocapFormatError(path, f"BODY_NAMES lists {len(names)} bodies but the column header has "

@@ -121,8 +121,9 @@ def _section_tracks(src: Source, name: str, row: int, off: int, end: int, units,
     return rate, unit, frames, warnings + renamed
 
 
-def read_vicon(path, units: str | None = None, up: str = "z") -> Take:
-    """Read a Vicon Nexus CSV export (``Trajectories`` -> markers, ``Segments`` -> rigid bodies)."""
+def read_vicon(path, units: str | None = None, up: str = "z", markers: bool = True) -> Take:
+    """Read a Vicon Nexus CSV export (``Trajectories`` -> markers, ``Segments`` -> rigid bodies;
+    ``markers=False`` skips ``Trajectories``)."""
     check_args(units, up)
     src = Source.open(path)
     path = src.path
@@ -130,15 +131,16 @@ def read_vicon(path, units: str | None = None, up: str = "z") -> Take:
     if not secs:
         raise MocapFormatError(path, f"not a Vicon Nexus CSV (no section line such as {', '.join(VICON_SECTIONS[:2])})",
                                row=1)
-    bodies, markers, notes, warnings = {}, {}, [], []
+    bodies, marker_tracks, notes, warnings = {}, {}, [], []
     rate, units_found, start = float("nan"), None, 0
     for name, row, off, end in secs:
-        if name not in ("Trajectories", "Segments"):
+        if name not in ("Trajectories", "Segments") or (name == "Trajectories" and not markers):
             notes.append(f"section {name} skipped")
             continue
         if name in [n for n, *_ in secs[:secs.index((name, row, off, end))]]:
             raise MocapFormatError(path, f"a second {name} section", row=row)
-        r, units_found, frames, w = _section_tracks(src, name, row, off, end, units, up, bodies, markers, notes)
+        r, units_found, frames, w = _section_tracks(src, name, row, off, end, units, up, bodies, marker_tracks,
+                                                  notes)
         warnings += w
         if name == "Segments" or not np.isfinite(rate):
             rate, start = r, int(frames[0])
@@ -151,4 +153,4 @@ def read_vicon(path, units: str | None = None, up: str = "z") -> Take:
                       rotation_type="helical axis" if bodies else "", up_axis=up, start_frame=start,
                       source_path=str(path), notes=tuple(notes), warnings=tuple(warnings),
                       time_source="frame / section rate")
-    return Take(bodies=bodies, metadata=md, markers=markers)
+    return Take(bodies=bodies, metadata=md, markers=marker_tracks)

@@ -4,6 +4,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
@@ -173,7 +174,14 @@ def test_cli_convert_writes_the_canonical_csv(tmp_path):
     lines = out.read_text().splitlines()
     assert lines[0] == "time,body,x,y,z,qx,qy,qz,qw"
     assert len(lines) == 1 + 2 * 227
-    assert lines[1].startswith("0.000000,RigidBody 01,") and lines[2].startswith("0.000000,RigidBody 02,")
+    assert lines[1].startswith("0,RigidBody 01,") and lines[2].startswith("0,RigidBody 02,")
+    table = pd.read_csv(out)
+    take = read(F["motive_v1.22_2rigidbodies_euler_noRotType_mm_60of240Hz_markers"], units="mm")
+    b = take.body("RigidBody 02")
+    rows = table[table.body == "RigidBody 02"]
+    assert np.allclose(rows.time, b.times_s, atol=1e-9)
+    assert np.allclose(rows[["x", "y", "z"]].to_numpy(), b.positions_m, atol=1e-9)
+    assert np.allclose(rows[["qx", "qy", "qz", "qw"]].to_numpy(), b.quaternions_xyzw, atol=1e-9)
     r = _cli("convert", F["motive_v1.21_1rigidbody_quat_m_120Hz_rbmarkers_unlabeled"], "--out", out,
              "--body", "Rigid Body 1")
     assert r.returncode == 0 and len(out.read_text().splitlines()) == 251
