@@ -80,8 +80,8 @@ def main(argv=None) -> int:
     lib.propagate = False
     try:
         take = read(a.input, format=a.format, up=a.up, units=a.units, markers=a.cmd == "info")
-        _warn(take)
         if a.cmd == "info":
+            _warn(take)
             _info(take)
             return 0
         if not take.bodies:
@@ -92,6 +92,7 @@ def main(argv=None) -> int:
             if missing:
                 raise MocapFormatError(a.input, f"no rigid body named {missing[0]!r}; bodies: {', '.join(take.body_names)}")
         out = write_canonical(take, a.out, a.body)
+        _warn(take)  # after the output: a failing run prints its one error line and nothing else
         n = sum(len(take.body(b).times_s) for b in (a.body or take.body_names))
         print(f"wrote {out}: {n} rows, bodies {', '.join(a.body or take.body_names)}")
         return 0

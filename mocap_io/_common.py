@@ -93,6 +93,11 @@ def times_from_column(path, t: np.ndarray, frames: np.ndarray, rate_hz: float, r
     reported in the notes; the column's times are kept."""
     check_times(path, t, rows, what)
     notes: list[str] = []
+    back = np.flatnonzero(np.diff(t) <= 0)
+    if len(back):
+        i = int(back[0]) + 1
+        raise MocapFormatError(path, f"{what} {t[i]:g} s does not come after {t[i - 1]:g} s (row {int(rows[i - 1])}) "
+                                     "although the frame number does", row=int(rows[i]))
     if not (np.isfinite(rate_hz) and rate_hz > 0) or not len(t):
         return t, notes
     expected = t[0] + (frames - frames[0]) / rate_hz

@@ -1,15 +1,24 @@
-"""Fuzzed inputs: mutated real files end in a parsed take or the format error, never another exception."""
+"""Fuzzed inputs: mutated real and generated exports end in a parsed take or the format error, never another
+exception; through the command line, in exit 0 with a correct canonical CSV or exit 2 with one error line."""
 from pathlib import Path
 
+import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import mocap_io
 from mocap_io import MocapFormatError, Take
+from pipeline.benchmarks.mocap_fuzz import OPS, judge, mutate, sources
 
 DATA = Path(__file__).parent / "data"
 SOURCES = sorted(p for p in DATA.glob("*.csv") if p.stat().st_size < 200_000)
 GARBAGE = ["", "nan", "abc", "1e999", "-", '"', ",,,", "\t", "Frame", "Rigid Body", "1.23", "0", "ä€", "\x00"]
+
+
+@pytest.fixture(scope="module")
+def fuzz_sources(tmp_path_factory):
+    return sources(DATA, np.random.default_rng(0), tmp_path_factory.mktemp("sources"))
 
 
 @st.composite
@@ -54,3 +63,27 @@ def test_mutated_files_parse_or_raise_the_format_error(tmp_path, case):
         assert "\n" not in str(e) and str(p) in str(e)
     else:
         assert isinstance(take, Take)
+        for b in take.bodies.values():
+            assert np.all(np.isfinite(b.times_s)) and np.all(np.diff(b.times_s) > 0)
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(seed=st.integers(0, 2**32 - 1), which=st.integers(0, 10_000), info=st.booleans())
+def test_command_line_ends_clean_on_every_mutation(tmp_path, fuzz_sources, seed, which, info):
+    name, text, n_bodies = fuzz_sources[which % len(fuzz_sources)]
+    case = mutate(name, text, np.random.default_rng(seed), n_bodies)
+    v = judge(case, tmp_path, "info" if info else "convert")
+    assert v.ok, (case.ops, case.args, v)
+
+
+@pytest.mark.parametrize("op", OPS)
+def test_each_mutation_class_ends_clean(tmp_path, fuzz_sources, op):
+    rng = np.random.default_rng(OPS.index(op))
+    kinds = set()
+    for k in range(3 * len(fuzz_sources)):
+        name, text, n_bodies = fuzz_sources[k % len(fuzz_sources)]
+        case = mutate(name, text, rng, n_bodies, ops=(op,))
+        v = judge(case, tmp_path)
+        assert v.ok, (name, case.args, v)
+        kinds.add(v.kind)
+    assert kinds  # every case was judged
