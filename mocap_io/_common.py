@@ -18,7 +18,7 @@ import numpy as np
 
 from .errors import MocapFormatError
 from .take import RigidBodyTrack
-from .transforms import R_ZUP_FROM_YUP, matrix_to_quat, quat_continuous, quat_to_matrix
+from .transforms import R_ZUP_FROM_YUP, matrix_to_quat, quat_continuous, quat_premultiply
 
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 #: Largest frame number accepted.
@@ -100,10 +100,12 @@ def times_from_column(path, t: np.ndarray, frames: np.ndarray, rate_hz: float, r
                                      "although the frame number does", row=int(rows[i]))
     if not (np.isfinite(rate_hz) and rate_hz > 0) or not len(t):
         return t, notes
-    expected = t[0] + (frames - frames[0]) / rate_hz
+    half = 0.5 * _resolution(t) + 1e-9
+    offset = t[0] - frames[0] / rate_hz  # 0 where the column is the frame number over the rate
+    expected = frames / rate_hz + (0.0 if abs(offset) <= half else offset)
     dev = np.abs(t - expected)
     worst = int(np.argmax(dev))
-    if dev[worst] <= 0.5 * _resolution(t) + 1e-9:
+    if dev[worst] <= half:
         return expected, notes
     if dev[worst] > 0.5 / rate_hz:
         notes.append(f"the {what} column departs from frame / rate ({rate_hz:g} Hz) by up to "
@@ -176,43 +178,38 @@ def make_track(name: str, frames: np.ndarray, times: np.ndarray, P_file: np.ndar
         if path is not None:
             check_positions(path, np.nan_to_num(P), rows, name)
         rot = np.asarray(R_or_Q, dtype=float)
-        if rot.ndim == 2:  # quaternions
-            valid, R = _quats_to_matrices(path, name, P, rot, rows)
+        Ru = up_rotation(up)
+        Qz = np.full((n, 4), np.nan)
+        if rot.ndim == 2:  # quaternions: rotated into the Z-up world as quaternions
+            valid, Qn = _unit_quats(path, name, P, rot, rows)
+            if np.any(valid):
+                Qz[valid] = quat_premultiply(matrix_to_quat(Ru), Qn[valid])
         else:
             det = np.linalg.det(np.nan_to_num(rot))
             valid = (np.all(np.isfinite(P), axis=1) & np.all(np.isfinite(rot.reshape(n, 9)), axis=1)
                      & (np.abs(det - 1.0) < 0.02))
-            R = rot
-        Ru = up_rotation(up)
+            if np.any(valid):
+                U, _, Vt = np.linalg.svd(rot[valid])  # re-orthonormalise measured matrices
+                Qz[valid] = matrix_to_quat(Ru @ (U @ Vt))
+        Qz = quat_continuous(Qz, valid)
         Pz = np.full((n, 3), np.nan)
-        Qz = np.full((n, 4), np.nan)
-        if np.any(valid):
-            Pz[valid] = P[valid] @ Ru.T
-            Rv = R[valid]
-            if rot.ndim == 3:  # re-orthonormalise measured matrices
-                U, _, Vt = np.linalg.svd(Rv)
-                Rv = U @ Vt
-            Qz[valid] = matrix_to_quat(Ru @ Rv)
-            Qz = quat_continuous(Qz, valid)
+        Pz[valid] = P[valid] @ Ru.T
         err = (np.full(n, np.nan) if err_file is None
                else np.where(valid, np.asarray(err_file, dtype=float) * scale, np.nan))
     return RigidBodyTrack(name=name, frames=np.asarray(frames, dtype=np.int64), times_s=np.asarray(times, dtype=float),
                           positions_m=Pz, quaternions_xyzw=Qz, valid=valid, mean_marker_error_m=err, body_id=body_id)
 
 
-def _quats_to_matrices(path, name, P, Q, rows):
-    n = len(Q)
+def _unit_quats(path, name, P, Q, rows):
+    """The rows with a full pose and a unit quaternion, and the quaternions normalised."""
     finite = np.all(np.isfinite(P), axis=1) & np.all(np.isfinite(Q), axis=1)
-    qn = np.linalg.norm(np.where(finite[:, None], Q, 1.0), axis=1)
+    qn = np.sqrt(np.einsum("ij,ij->i", np.where(finite[:, None], Q, 1.0), np.where(finite[:, None], Q, 1.0)))
     valid = finite & (np.abs(qn - 1.0) < 0.01)
     bad = np.flatnonzero(finite & ~valid & (qn > 1e-6))  # an all-zero quaternion is an occlusion
     if len(bad) and path is not None:
         raise MocapFormatError(path, f"body {name!r}: quaternion norm {float(qn[bad[0]]):.3f} is not 1",
                                row=int(rows[bad[0]]) if rows is not None else None)
-    R = np.full((n, 3, 3), np.nan)
-    if np.any(valid):
-        R[valid] = quat_to_matrix(Q[valid] / qn[valid, None])
-    return valid, R
+    return valid, Q / qn[:, None]
 
 
 def markers_to_world(M_file: np.ndarray, scale: float, up: str) -> np.ndarray:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import io
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,29 +28,84 @@ NA_CELLS = ("", "NaN", "nan", "NAN", "-nan", "-NaN", "+nan")
 MAX_ABS_VALUE = 1e12
 
 _NL, _CR = ord("\n"), ord("\r")
-_BLANK = np.zeros(256, dtype=bool)
-for _c in b" \t\r\n,":
-    _BLANK[_c] = True
-
-
-@dataclass(frozen=True)
 class Source:
-    """A file's bytes, read once. ``text_lines(k)`` decodes the first ``k`` lines for the header."""
+    """A file to parse. Its head is read for the header; the body is streamed in blocks for the scan and
+    read by pandas from the file itself, so the whole file is in memory only where a reader asks for
+    :attr:`raw` (Vicon's section search) or gives the bytes (``Source.of_bytes``, for rewritten text)."""
 
-    path: Path
-    raw: bytes
-    on_disk: bool = True  # False: ``raw`` was rewritten in memory (parsed from memory, not the file)
+    def __init__(self, path: Path, raw: bytes | None = None, size: int | None = None):
+        self.path = Path(path)
+        self._raw = raw
+        self.size = len(raw) if raw is not None else int(size or 0)
 
     @classmethod
     def open(cls, path) -> "Source":
         path = Path(path)
         try:
-            raw = path.read_bytes()
+            with open(path, "rb") as fh:
+                head = fh.read(65536)
+            size = path.stat().st_size
         except OSError as e:
             raise MocapFormatError(path, f"cannot read file: {e.strerror or e}") from None
-        if b"\x00" in raw[:65536]:
+        if b"\x00" in head:
             raise MocapFormatError(path, "binary file, not a text mocap export")
-        return cls(path, raw)
+        return cls(path, size=size)
+
+    @classmethod
+    def of_bytes(cls, path, raw: bytes) -> "Source":
+        return cls(path, raw=raw)
+
+    @property
+    def on_disk(self) -> bool:
+        return self._raw is None
+
+    @property
+    def raw(self) -> bytes:
+        """The whole file (read once, on first use)."""
+        if self._raw is None:
+            try:
+                self._raw = self.path.read_bytes()
+            except OSError as e:
+                raise MocapFormatError(self.path, f"cannot read file: {e.strerror or e}") from None
+        return self._raw
+
+    def read(self, start: int, n: int) -> bytes:
+        if self._raw is not None:
+            return self._raw[start:start + n]
+        with open(self.path, "rb") as fh:
+            fh.seek(start)
+            return fh.read(n)
+
+    def blocks(self, start: int, end: int, size: int):
+        """``(offset, bytes)`` of consecutive blocks of about ``size`` bytes from ``start`` to ``end``,
+        each ending at a line end (or at ``end``)."""
+        if self._raw is not None:
+            pos = start
+            while pos < end:
+                stop = min(pos + size, end)
+                if stop < end:
+                    k = self._raw.rfind(b"\n", pos, stop)
+                    if k < 0:
+                        k = self._raw.find(b"\n", stop, end)
+                    stop = k + 1 if k >= 0 else end
+                yield pos, memoryview(self._raw)[pos:stop]
+                pos = stop
+            return
+        with open(self.path, "rb") as fh:
+            fh.seek(start)
+            pos, carry = start, b""
+            while pos < end:
+                chunk = carry + fh.read(min(size, end - pos - len(carry)))
+                if not chunk:
+                    break
+                last = pos + len(chunk) >= end
+                k = len(chunk) if last else chunk.rfind(b"\n") + 1
+                if k == 0:  # a line longer than the block: read on
+                    carry = chunk
+                    continue
+                yield pos, chunk[:k]
+                carry = chunk[k:]
+                pos += k
 
     def decode(self, data: bytes) -> str:
         try:
@@ -61,12 +117,17 @@ class Source:
         """The first ``max_lines`` lines from byte ``start`` as ``(byte offset of the line, text without
         its newline)``."""
         out: list[tuple[int, str]] = []
-        pos = start
-        raw = self.raw
-        while pos < len(raw) and len(out) < max_lines:
-            nl = raw.find(b"\n", pos)
-            end = len(raw) if nl < 0 else nl + 1
-            out.append((pos, self.decode(raw[pos:end]).rstrip("\r\n")))
+        pos, buf, base = start, b"", start
+        while len(out) < max_lines and pos < self.size:
+            nl = buf.find(b"\n", pos - base)
+            if nl < 0:
+                more = self.read(base + len(buf), max(65536, len(buf)))
+                if more:
+                    buf += more
+                    continue
+                nl = len(buf) - 1
+            end = base + nl + 1
+            out.append((pos, self.decode(buf[pos - base:nl + 1]).rstrip("\r\n")))
             pos = end
         return out
 
@@ -92,40 +153,66 @@ class NumericBlock:
     text: dict = field(default_factory=dict)
 
 
-def _line_starts(arr: np.ndarray) -> np.ndarray:
+def _line_starts(arr: np.ndarray, data) -> np.ndarray:
     """Start offsets of the lines in ``arr``: after ``\\n``, and after a ``\\r`` not followed by ``\\n``
-    (pandas' C engine ends a line at either)."""
-    nl = np.flatnonzero(arr == _NL)
-    cr = np.flatnonzero(arr == _CR)
-    if len(cr):
-        nxt = cr + 1
-        lone = cr[(nxt >= len(arr)) | (arr[np.minimum(nxt, len(arr) - 1)] != _NL)]
-        ends = np.union1d(nl, lone) if len(lone) else nl
-    else:
-        ends = nl
+    (pandas' C engine ends a line at either; lone ``\\r`` are looked for only when ``data`` has any)."""
+    ends = np.flatnonzero(arr == _NL)
+    raw = bytes(data) if isinstance(data, memoryview) else data
+    if raw.count(b"\r") != raw.count(b"\r\n"):
+        cr = np.flatnonzero(arr == _CR)
+        nxt = np.minimum(cr + 1, len(arr) - 1)
+        lone = cr[(cr + 1 >= len(arr)) | (arr[nxt] != _NL)]
+        ends = np.union1d(ends, lone)
     starts = np.concatenate([[0], ends + 1])
     return starts[starts < len(arr)] if len(arr) else starts[:0]
 
 
-def _scan(raw: bytes, start: int, end: int, sep: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per line of ``raw[start:end]``: its start offset, its number of cells, and whether it holds
-    anything other than separators and white space."""
-    arr = np.frombuffer(raw, dtype=np.uint8, count=end - start, offset=start)
-    starts = _line_starts(arr)
+def _scan(source: Source, start: int, end: int, sep: str, block: int = 1 << 22) -> tuple[np.ndarray, ...]:
+    """Per line of the file's bytes ``start:end``: its start offset (from ``start``), its number of
+    cells, and whether it holds anything other than separators and white space. Scanned in blocks of
+    about ``block`` bytes that end at a line end, so that the passes run in cache (one pass over 200 MB
+    is 10x slower) and the file is never whole in memory."""
+    parts = [(s + (pos - start), c, f) for pos, data in source.blocks(start, end, block)
+             for s, c, f in [_scan_block(data, sep)]]
+    if not parts:
+        empty = np.empty(0, dtype=np.int64)
+        return empty, empty, empty.astype(bool)
+    return tuple(np.concatenate(x) for x in zip(*parts))
+
+
+def _scan_block(data, sep: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Starts, cell counts and non-blank flags of the lines of one block. A line is blank when it holds
+    only separators and white space: that takes a byte-by-byte look only for lines with fewer bytes than
+    two per cell (a row of numbers has more), found from the line lengths."""
+    arr = np.frombuffer(data, dtype=np.uint8)
+    starts = _line_starts(arr, data)
     if not len(starts):
         return starts, starts, starts.astype(bool)
-    cells = np.add.reduceat(arr == ord(sep), starts, dtype=np.int64) + 1
-    filled = np.add.reduceat(~_BLANK[arr], starts, dtype=np.int64) > 0
-    return starts, cells, filled
+    seps = np.add.reduceat((arr == ord(sep)).view(np.uint8), starts, dtype=np.uint32).astype(np.int64)
+    lengths = np.diff(np.append(starts, len(arr)))
+    filled = lengths > 2 * seps + 2  # more than a terminator and one byte per cell besides the separators
+    maybe = np.flatnonzero(~filled)
+    if len(maybe):
+        ln = lengths[maybe]
+        first = np.concatenate([[0], np.cumsum(ln)[:-1]])
+        idx = np.repeat(starts[maybe] - first, ln) + np.arange(int(ln.sum()))
+        blank_byte = np.isin(arr[idx], np.frombuffer(f" \t\r\n{sep}".encode(), dtype=np.uint8))
+        filled[maybe] = np.add.reduceat((~blank_byte).view(np.uint8), first, dtype=np.uint32) > 0
+    return starts, seps + 1, filled
 
 
-def _frame(source: Source, start: int, nrows: int, sep: str, width: int, cols: list[int], dtype) -> pd.DataFrame:
-    with (open(source.path, "rb") if source.on_disk else io.BytesIO(source.raw)) as fh:
+def _options(sep: str, width: int, cols: list[int], dtype, nrows: int | None = None) -> dict:
+    return dict(sep=sep, header=None, names=range(width), usecols=cols, dtype=dtype, nrows=nrows,
+                quoting=csv.QUOTE_NONE, skip_blank_lines=False, keep_default_na=False,
+                na_values=list(NA_CELLS) if dtype is not str else [], engine="c", encoding="latin-1",
+                index_col=False)
+
+
+def _frame(source: Source, start: int, nrows: int | None, sep: str, width: int, cols: list[int],
+           dtype) -> pd.DataFrame:
+    with (open(source.path, "rb") if source.on_disk else io.BytesIO(source.raw)) as fh:  # noqa: SIM115
         fh.seek(start)
-        return pd.read_csv(fh, sep=sep, header=None, names=range(width), usecols=cols, dtype=dtype, nrows=nrows,
-                           quoting=csv.QUOTE_NONE, skip_blank_lines=False, keep_default_na=False,
-                           na_values=list(NA_CELLS) if dtype is not str else [], engine="c",
-                           encoding="latin-1", index_col=False)
+        return pd.read_csv(fh, **_options(sep, width, cols, dtype, nrows))
 
 
 def _text_columns(df: pd.DataFrame, cols: list[int], keep: np.ndarray) -> list[np.ndarray]:
@@ -151,6 +238,32 @@ def _slow_numeric(source: Source, start: int, sep: str, width: int, cols: list[i
     return out
 
 
+def _parse(source: Source, start: int, end: int, sep: str, cols: list[int]) -> np.ndarray | None:
+    """The fast pass: the requested columns of every line as float64 (NaN where blank), or None when a
+    cell is not a number. ``end`` is the end of the file or of a block of it (then read from memory)."""
+    width = max(cols) + 1
+    try:
+        if end < source.size:
+            df = pd.read_csv(io.BytesIO(source.read(start, end - start)), **_options(sep, width, cols, None))
+        else:
+            df = _frame(source, start, None, sep, width, cols, None)  # inferred: a float dtype costs 40 %
+        return _columns(df, cols)
+    except (ValueError, OverflowError, pd.errors.ParserError):
+        return None
+
+
+def _columns(df: pd.DataFrame, cols: list[int]) -> np.ndarray:
+    """The frame's columns as one (n, k) float64 array (column-major) in ``cols`` order. A column that
+    pandas did not parse as numbers raises ValueError (the caller's slow pass names the cell)."""
+    values = np.empty((len(df), len(cols)), order="F")
+    for k, c in enumerate(cols):
+        col = df[c].to_numpy()
+        if col.dtype.kind not in "fiu":
+            raise ValueError(f"column {c} parsed as {col.dtype}")
+        values[:, k] = col
+    return values
+
+
 def read_numeric(source: Source, start: int, first_row: int, cols: list[int], labels: list[str],
                  sep: str = ",", min_cells: int | None = None, text_cols: tuple[int, ...] = (),
                  end: int | None = None, max_cells: int | None = None) -> NumericBlock:
@@ -165,8 +278,11 @@ def read_numeric(source: Source, start: int, first_row: int, cols: list[int], la
     cols = list(cols)
     every = cols + [c for c in text_cols if c not in cols]
     need = (max(every) + 1 if every else 1) if min_cells is None else min_cells
-    end = len(source.raw) if end is None else end
-    starts, cells, keep = _scan(source.raw, start, end, sep)
+    end = source.size if end is None else end
+    with ThreadPoolExecutor(1) as pool:  # the parse runs beside the scan (both release the GIL)
+        parse = pool.submit(_parse, source, start, end, sep, cols) if cols else None
+        starts, cells, keep = _scan(source, start, end, sep)
+        parsed = parse.result() if parse is not None else None
     rows = np.arange(len(starts)) + first_row
     short = np.flatnonzero(keep & (cells < need))
     if len(short):
@@ -181,16 +297,14 @@ def read_numeric(source: Source, start: int, first_row: int, cols: list[int], la
     width = int(cells.max()) if len(cells) else 1
     values = np.empty((len(kept), len(cols)))
     if cols and len(kept):
-        try:
-            df = _frame(source, start, len(starts), sep, width, cols, np.float64)
-            if len(df) != len(starts):  # a line layout the scan does not follow
-                raise MocapFormatError(source.path, f"{len(df)} rows parsed where the scan found {len(starts)}")
-            values = df[cols].to_numpy(dtype=np.float64)[keep]
-        except (ValueError, OverflowError) as e:
-            if isinstance(e, MocapFormatError):
-                raise
+        if isinstance(parsed, np.ndarray) and len(parsed) == len(starts):
+            values = parsed if keep.all() else parsed[keep]
+        else:  # a bad cell, or a line layout the first pass did not follow: the slow pass names the cell
             values = _slow_numeric(source, start, sep, width, cols, keep, rows, labels)
-    big = ~(np.abs(values) <= MAX_ABS_VALUE) & ~np.isnan(values)
+    big = values[:0]
+    if values.size and not (np.fmax.reduce(values, axis=None) <= MAX_ABS_VALUE
+                            and np.fmin.reduce(values, axis=None) >= -MAX_ABS_VALUE):
+        big = ~(np.abs(values) <= MAX_ABS_VALUE) & ~np.isnan(values)
     if big.any():
         i, k = (int(v[0]) for v in np.nonzero(big))
         raise MocapFormatError(source.path, f"value {float(values[i, k]):g} in column {cols[k] + 1} ({labels[k]}) "

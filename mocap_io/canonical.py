@@ -21,22 +21,33 @@ CANONICAL_HEADER = "time,body,x,y,z,qx,qy,qz,qw"
 _STRUCTURAL = (",", '"', "\n", "\r")
 
 
+def _interleaved(tracks) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(time, body index, pose (n, 7), occluded) of all rows in time order, then body order, then each
+    body's own row order. Bodies that share their times (Motive, Vicon, QTM) interleave by a reshape;
+    others (ROS topics) by a sort."""
+    B = len(tracks)
+    if not B:
+        return np.empty(0), np.empty(0, dtype=np.int32), np.empty((0, 7)), np.empty(0, dtype=bool)
+    pose = [np.hstack([tr.positions_m, quat_continuous(tr.quaternions_xyzw, tr.valid)]) for tr in tracks]
+    t0 = tracks[0].times_s
+    if all(np.array_equal(tr.times_s, t0) for tr in tracks[1:]) and np.all(np.diff(t0) > 0):
+        n = len(t0)
+        return (np.repeat(t0, B), np.tile(np.arange(B, dtype=np.int32), n),
+                np.stack(pose, axis=1).reshape(n * B, 7), ~np.stack([tr.valid for tr in tracks], axis=1).reshape(-1))
+    t = np.concatenate([tr.times_s for tr in tracks])
+    k = np.concatenate([np.full(len(tr.times_s), j, dtype=np.int32) for j, tr in enumerate(tracks)])
+    i = np.concatenate([np.arange(len(tr.times_s)) for tr in tracks])
+    order = np.lexsort((i, k, t))
+    return t[order], k[order], np.concatenate(pose)[order], ~np.concatenate([tr.valid for tr in tracks])[order]
+
+
 def _table(take: Take, names: list[str]) -> pa.Table:
-    tracks = [take.body(n) for n in names]  # raises KeyError naming the body
-    t = np.concatenate([tr.times_s for tr in tracks]) if tracks else np.empty(0)
-    k = np.concatenate([np.full(len(tr.times_s), j, dtype=np.int32) for j, tr in enumerate(tracks)]) if tracks \
-        else np.empty(0, dtype=np.int32)
-    i = np.concatenate([np.arange(len(tr.times_s)) for tr in tracks]) if tracks else np.empty(0, dtype=np.int64)
-    P = np.concatenate([tr.positions_m for tr in tracks]) if tracks else np.empty((0, 3))
-    Q = np.concatenate([quat_continuous(tr.quaternions_xyzw, tr.valid) for tr in tracks]) if tracks \
-        else np.empty((0, 4))
-    valid = np.concatenate([tr.valid for tr in tracks]) if tracks else np.empty(0, dtype=bool)
-    order = np.lexsort((i, k, t))  # time, then the body's order, then the body's own row order
-    PQ, missing = np.round(np.hstack([P, Q])[order], 9), ~valid[order]
-    body = pa.DictionaryArray.from_arrays(pa.array(k[order], type=pa.int32()), pa.array(names, type=pa.string()))
-    cols = {"time": pa.array(np.round(t[order], 9)), "body": body}
+    t, k, pose, missing = _interleaved([take.body(n) for n in names])  # body() raises KeyError naming it
+    pose = np.round(pose, 9)
+    body = pa.DictionaryArray.from_arrays(pa.array(k, type=pa.int32()), pa.array(names, type=pa.string()))
+    cols = {"time": pa.array(np.round(t, 9)), "body": body}
     for c, name in enumerate(CANONICAL_HEADER.split(",")[2:]):
-        cols[name] = pa.array(PQ[:, c], mask=missing)
+        cols[name] = pa.array(pose[:, c], mask=missing)
     return pa.table(cols)
 
 

@@ -119,7 +119,7 @@ def _header(src: Source) -> _Header:
         raise MocapFormatError(path, f"truncated header: {len(desc)} descriptor rows before 'Frame', expected 4",
                                row=axis_idx + 1)
     types, names, ids, cats = _descriptor_rows(path, desc, axis_idx + 1)
-    data_offset = rows[axis_idx + 1][0] if axis_idx + 1 < len(rows) else len(src.raw)
+    data_offset = rows[axis_idx + 1][0] if axis_idx + 1 < len(rows) else src.size
     return _Header(_metadata_pairs(rows[0][1]), [c.strip() for c in rows[axis_idx][1]], types, names, ids, cats,
                    axis_idx + 1, data_offset)
 

@@ -32,7 +32,7 @@ def _header(src: Source) -> tuple[dict[str, list[str]], int, int, list[str]]:
         cells = line.split("\t")
         first = cells[0].strip()
         if first in ("Frame", "Time"):
-            nxt = lines[i + 1][0] if i + 1 < len(lines) else _after(src, off)
+            nxt = lines[i + 1][0] if i + 1 < len(lines) else src.size
             return meta, i + 1, nxt, [c.strip() for c in cells]
         if re.fullmatch(r"[A-Z_0-9]+", first or "-"):
             meta[first] = [c.strip() for c in cells[1:]]
@@ -41,11 +41,6 @@ def _header(src: Source) -> tuple[dict[str, list[str]], int, int, list[str]]:
     if "DATA_INCLUDED" not in meta and "BODY_NAMES" not in meta:
         raise MocapFormatError(src.path, "not a Qualisys QTM 6D TSV export (no DATA_INCLUDED / BODY_NAMES)", row=1)
     raise MocapFormatError(src.path, "truncated header: no column header line starting with 'Frame'")
-
-
-def _after(src: Source, off: int) -> int:
-    nl = src.raw.find(b"\n", off)
-    return len(src.raw) if nl < 0 else nl + 1
 
 
 def _groups(head: list[str]) -> list[dict[str, int]]:

@@ -126,7 +126,7 @@ def read_ros1(path, up: str = "z", use_receive_time: bool = False, units: str | 
     stamp_col = col.get("field.header.stamp")
     name_col = col.get("field.child_frame_id", col.get("field.header.frame_id"))
     text_cols = tuple(c for c in (col["%time"], stamp_col, name_col) if c is not None)
-    blk = read_numeric(src, lines[1][0] if len(lines) > 1 else len(src.raw), 2, pq, [head[j] for j in pq],
+    blk = read_numeric(src, lines[1][0] if len(lines) > 1 else src.size, 2, pq, [head[j] for j in pq],
                        min_cells=len(head), text_cols=text_cols)
     no_rows(path, len(blk.rows), "after the header", row=1)
     use = col["%time"] if use_receive_time or stamp_col is None else stamp_col

@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 __all__ = [
     "quat_to_matrix", "matrix_to_quat", "pose_from_pq", "pq_from_pose", "make_pose", "inv_pose",
     "rpy_to_matrix", "matrix_to_rpy", "axis_angle_matrix", "rotvec_to_matrix", "matrix_to_rotvec",
-    "quat_continuous", "R_ZUP_FROM_YUP", "translation", "rotation_angle",
+    "quat_continuous", "quat_premultiply", "R_ZUP_FROM_YUP", "translation", "rotation_angle",
 ]
 
 #: Rotation taking Y-up coordinates (Motive's default world) to our Z-up world: +90 deg about x.
@@ -262,6 +262,20 @@ def rotation_angle(R: np.ndarray) -> np.ndarray:
     R = np.asarray(R, dtype=float)
     c = (np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0
     return np.arccos(np.clip(c, -1.0, 1.0))
+
+
+def quat_premultiply(a_xyzw: np.ndarray, q_xyzw: np.ndarray) -> np.ndarray:
+    """The Hamilton product ``a * q`` of one quaternion ``a`` (4,) with each of ``q`` (N, 4), xyzw, with
+    w >= 0: the rotation ``R(a) @ R(q)``. One (N, 4) x (4, 4) product: the left multiplication by ``a``
+    is linear in ``q`` (scipy's ``Rotation.__mul__`` costs 15x more on 10^5 quaternions)."""
+    x, y, z, w = (float(v) for v in a_xyzw)
+    L = np.array([[w, -z, y, x],  # rows: x, y, z, w of the product; columns: x, y, z, w of q
+                  [z, w, -x, y],
+                  [-y, x, w, z],
+                  [-x, -y, -z, w]])
+    out = np.asarray(q_xyzw, dtype=float) @ L.T
+    out[out[:, 3] < 0] *= -1.0
+    return out
 
 
 def quat_continuous(q_xyzw: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:

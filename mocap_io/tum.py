@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import re
-from dataclasses import replace
 
 import numpy as np
 
@@ -26,7 +25,7 @@ def _normalised(src: Source) -> Source:
     raw = re.sub(rb"(?m)^[ ]*#[^\r\n]*", b"", raw)
     raw = re.sub(rb" +", b" ", raw)
     raw = re.sub(rb"(?m)^ | (?=\r?$)", b"", raw)
-    return replace(src, raw=raw, on_disk=False)
+    return Source.of_bytes(src.path, raw)
 
 
 def read_tum(path, up: str = "z", body: str | None = None, units: str | None = None) -> Take:
