@@ -33,6 +33,7 @@ setup(
         "ompl>=2.0",
         "distributed>=2024.1",
         "pyarrow>=14",
+        "polars>=1.0",
         "tqdm>=4.60",
     ],
     extras_require={

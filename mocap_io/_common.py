@@ -159,6 +159,9 @@ def up_rotation(up: str) -> np.ndarray:
 
 
 def check_positions(path, P_m: np.ndarray, rows: np.ndarray | None, name: str) -> None:
+    if not P_m.size or (np.fmax.reduce(P_m, axis=None) <= MAX_ABS_POSITION_M
+                        and np.fmin.reduce(P_m, axis=None) >= -MAX_ABS_POSITION_M):
+        return  # (NaN, an occlusion, passes)
     bad = np.flatnonzero(np.any(np.abs(P_m) > MAX_ABS_POSITION_M, axis=1))
     if len(bad):
         raise MocapFormatError(path, f"body {name!r}: position {np.abs(P_m[bad[0]]).max():g} m from the origin is "
@@ -176,14 +179,14 @@ def make_track(name: str, frames: np.ndarray, times: np.ndarray, P_file: np.ndar
     with np.errstate(invalid="ignore", over="ignore"):
         P = np.asarray(P_file, dtype=float) * scale
         if path is not None:
-            check_positions(path, np.nan_to_num(P), rows, name)
+            check_positions(path, P, rows, name)
         rot = np.asarray(R_or_Q, dtype=float)
         Ru = up_rotation(up)
         Qz = np.full((n, 4), np.nan)
         if rot.ndim == 2:  # quaternions: rotated into the Z-up world as quaternions
             valid, Qn = _unit_quats(path, name, P, rot, rows)
-            if np.any(valid):
-                Qz[valid] = quat_premultiply(matrix_to_quat(Ru), Qn[valid])
+            Qz = quat_premultiply(matrix_to_quat(Ru), Qn)  # NaN rows stay NaN
+            Qz[~valid] = np.nan
         else:
             det = np.linalg.det(np.nan_to_num(rot))
             valid = (np.all(np.isfinite(P), axis=1) & np.all(np.isfinite(rot.reshape(n, 9)), axis=1)
@@ -192,8 +195,8 @@ def make_track(name: str, frames: np.ndarray, times: np.ndarray, P_file: np.ndar
                 U, _, Vt = np.linalg.svd(rot[valid])  # re-orthonormalise measured matrices
                 Qz[valid] = matrix_to_quat(Ru @ (U @ Vt))
         Qz = quat_continuous(Qz, valid)
-        Pz = np.full((n, 3), np.nan)
-        Pz[valid] = P[valid] @ Ru.T
+        Pz = P @ Ru.T
+        Pz[~valid] = np.nan
         err = (np.full(n, np.nan) if err_file is None
                else np.where(valid, np.asarray(err_file, dtype=float) * scale, np.nan))
     return RigidBodyTrack(name=name, frames=np.asarray(frames, dtype=np.int64), times_s=np.asarray(times, dtype=float),
@@ -202,8 +205,8 @@ def make_track(name: str, frames: np.ndarray, times: np.ndarray, P_file: np.ndar
 
 def _unit_quats(path, name, P, Q, rows):
     """The rows with a full pose and a unit quaternion, and the quaternions normalised."""
-    finite = np.all(np.isfinite(P), axis=1) & np.all(np.isfinite(Q), axis=1)
-    qn = np.sqrt(np.einsum("ij,ij->i", np.where(finite[:, None], Q, 1.0), np.where(finite[:, None], Q, 1.0)))
+    qn = np.sqrt(np.einsum("ij,ij->i", Q, Q))  # NaN where a cell is blank
+    finite = np.isfinite(qn) & np.isfinite(P).all(axis=1)
     valid = finite & (np.abs(qn - 1.0) < 0.01)
     bad = np.flatnonzero(finite & ~valid & (qn > 1e-6))  # an all-zero quaternion is an occlusion
     if len(bad) and path is not None:

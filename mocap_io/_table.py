@@ -17,11 +17,14 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import polars as pl
 
 from .errors import MocapFormatError
 
 __all__ = ["Source", "NumericBlock", "read_numeric", "MAX_ABS_VALUE", "NA_CELLS"]
 
+#: Ranges longer than this are parsed as two halves in parallel.
+_PARALLEL_BYTES = 16 << 20
 #: Cells read as "no value" (an occlusion), besides the blank cell.
 NA_CELLS = ("", "NaN", "nan", "NAN", "-nan", "-NaN", "+nan")
 #: The largest magnitude any cell may hold (after parsing, before units): larger is an error, not data.
@@ -153,13 +156,14 @@ class NumericBlock:
     text: dict = field(default_factory=dict)
 
 
-def _line_starts(arr: np.ndarray, data) -> np.ndarray:
+def _line_starts(arr: np.ndarray) -> np.ndarray:
     """Start offsets of the lines in ``arr``: after ``\\n``, and after a ``\\r`` not followed by ``\\n``
-    (pandas' C engine ends a line at either; lone ``\\r`` are looked for only when ``data`` has any)."""
+    (pandas' C engine ends a line at either; lone ``\\r`` are looked for only when there are more
+    ``\\r`` than ``\\r\\n``)."""
     ends = np.flatnonzero(arr == _NL)
-    raw = bytes(data) if isinstance(data, memoryview) else data
-    if raw.count(b"\r") != raw.count(b"\r\n"):
-        cr = np.flatnonzero(arr == _CR)
+    is_cr = arr == _CR
+    if np.count_nonzero(is_cr) != np.count_nonzero(is_cr[ends[ends > 0] - 1]):
+        cr = np.flatnonzero(is_cr)
         nxt = np.minimum(cr + 1, len(arr) - 1)
         lone = cr[(cr + 1 >= len(arr)) | (arr[nxt] != _NL)]
         ends = np.union1d(ends, lone)
@@ -185,7 +189,7 @@ def _scan_block(data, sep: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     only separators and white space: that takes a byte-by-byte look only for lines with fewer bytes than
     two per cell (a row of numbers has more), found from the line lengths."""
     arr = np.frombuffer(data, dtype=np.uint8)
-    starts = _line_starts(arr, data)
+    starts = _line_starts(arr)
     if not len(starts):
         return starts, starts, starts.astype(bool)
     seps = np.add.reduceat((arr == ord(sep)).view(np.uint8), starts, dtype=np.uint32).astype(np.int64)
@@ -238,29 +242,80 @@ def _slow_numeric(source: Source, start: int, sep: str, width: int, cols: list[i
     return out
 
 
-def _parse(source: Source, start: int, end: int, sep: str, cols: list[int]) -> np.ndarray | None:
-    """The fast pass: the requested columns of every line as float64 (NaN where blank), or None when a
-    cell is not a number. ``end`` is the end of the file or of a block of it (then read from memory)."""
+def _parse_range(source: Source, start: int, end: int, nrows: int | None, sep: str, cols: list[int]):
     width = max(cols) + 1
+    if not source.on_disk:
+        return pd.read_csv(io.BytesIO(source.read(start, end - start)), **_options(sep, width, cols, None))
+    return _frame(source, start, nrows, sep, width, cols, None)  # inferred: a float dtype costs 40 %
+
+
+def _split(source: Source, start: int, end: int) -> tuple[int, int] | None:
+    """A line end near the middle of ``start:end`` and the number of lines before it, or None for a
+    short range (or one where a lone carriage return would make the count differ from pandas')."""
+    if end - start < _PARALLEL_BYTES:
+        return None
+    head = source.read(start + (end - start) // 2, 1 << 20)
+    nl = head.find(b"\n")
+    if nl < 0:
+        return None
+    mid = start + (end - start) // 2 + nl + 1
+    lines, crs, crlfs = 0, 0, 0
+    for _, data in source.blocks(start, mid, 1 << 22):
+        arr = np.frombuffer(data, dtype=np.uint8)
+        ends = np.flatnonzero(arr == _NL)
+        lines += len(ends)
+        crs += int(np.count_nonzero(arr == _CR))
+        crlfs += int(np.count_nonzero(arr[ends[ends > 0] - 1] == _CR))
+    return (mid, lines) if crs == crlfs else None
+
+
+def _parse_polars(source: Source, first_row: int, sep: str, cols: list[int]) -> np.ndarray:
+    """The requested columns of every line from file row ``first_row`` to the end, parsed by polars
+    (multi-threaded, outside the GIL: 0.45 s for a 130 MB take where pandas takes 0.7-1.0 s beside the
+    scan). Raises on anything polars does not read as numbers (the caller falls back to pandas)."""
+    width = max(cols) + 1
+    df = pl.read_csv(source.path, separator=sep, skip_rows=first_row - 1, has_header=False, quote_char=None,
+                     schema={f"column_{j + 1}": pl.Float64 for j in range(width)}, columns=cols,
+                     null_values=list(NA_CELLS), truncate_ragged_lines=True, encoding="utf8-lossy")
+    return np.asfortranarray(df.to_numpy(), dtype=np.float64)
+
+
+def _parse(source: Source, start: int, end: int, sep: str, cols: list[int], first_row: int) -> np.ndarray | None:
+    """The fast pass: the requested columns of every line from ``start`` to ``end`` as float64 (NaN where
+    blank), or None when a cell is not a number. Polars reads a whole file on disk; pandas reads the
+    rest (a section of a file, rewritten text) and what polars refuses, a long range as two halves in
+    two threads (1.4x on 2 cores)."""
+    if source.on_disk and end == source.size and sep != " ":
+        try:
+            return _parse_polars(source, first_row, sep, cols)
+        except Exception:  # noqa: BLE001 - any refusal (a non-number, a lone \r, bad UTF-8): pandas decides
+            pass
     try:
-        if end < source.size:
-            df = pd.read_csv(io.BytesIO(source.read(start, end - start)), **_options(sep, width, cols, None))
-        else:
-            df = _frame(source, start, None, sep, width, cols, None)  # inferred: a float dtype costs 40 %
-        return _columns(df, cols)
+        split = _split(source, start, end)
+        if split is None:
+            return _columns([_parse_range(source, start, end, None, sep, cols)], cols)
+        mid, n1 = split
+        with ThreadPoolExecutor(1) as pool:
+            second = pool.submit(_parse_range, source, mid, end, None, sep, cols)
+            first = _parse_range(source, start, mid, n1, sep, cols)
+            return _columns([first, second.result()], cols)
     except (ValueError, OverflowError, pd.errors.ParserError):
         return None
 
 
-def _columns(df: pd.DataFrame, cols: list[int]) -> np.ndarray:
-    """The frame's columns as one (n, k) float64 array (column-major) in ``cols`` order. A column that
-    pandas did not parse as numbers raises ValueError (the caller's slow pass names the cell)."""
-    values = np.empty((len(df), len(cols)), order="F")
-    for k, c in enumerate(cols):
-        col = df[c].to_numpy()
-        if col.dtype.kind not in "fiu":
-            raise ValueError(f"column {c} parsed as {col.dtype}")
-        values[:, k] = col
+def _columns(dfs: list[pd.DataFrame], cols: list[int]) -> np.ndarray:
+    """The frames' columns, one frame after the other, as one (n, k) float64 array (column-major) in
+    ``cols`` order. A column that pandas did not parse as numbers raises ValueError (the caller's slow
+    pass names the cell)."""
+    values = np.empty((sum(len(df) for df in dfs), len(cols)), order="F")
+    row = 0
+    for df in dfs:
+        for k, c in enumerate(cols):
+            col = df[c].to_numpy()
+            if col.dtype.kind not in "fiu":
+                raise ValueError(f"column {c} parsed as {col.dtype}")
+            values[row:row + len(df), k] = col
+        row += len(df)
     return values
 
 
@@ -280,7 +335,7 @@ def read_numeric(source: Source, start: int, first_row: int, cols: list[int], la
     need = (max(every) + 1 if every else 1) if min_cells is None else min_cells
     end = source.size if end is None else end
     with ThreadPoolExecutor(1) as pool:  # the parse runs beside the scan (both release the GIL)
-        parse = pool.submit(_parse, source, start, end, sep, cols) if cols else None
+        parse = pool.submit(_parse, source, start, end, sep, cols, first_row) if cols else None
         starts, cells, keep = _scan(source, start, end, sep)
         parsed = parse.result() if parse is not None else None
     rows = np.arange(len(starts)) + first_row

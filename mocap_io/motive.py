@@ -263,7 +263,8 @@ def read_motive(path, units: str | None = None, up: str = "y", frozen_as_occlude
     col = {c: k for k, c in enumerate(cols)}
     frames = frame_numbers(path, blk.values[:, col[0]], blk.rows)
     keep, warnings = drop_repeats(path, frames, blk.rows, blk.values, "frame")
-    block, rows, frames = blk.values[keep], blk.rows[keep], frames[keep]
+    block, rows, frames = (blk.values, blk.rows, frames) if keep.all() else (blk.values[keep], blk.rows[keep],
+                                                                             frames[keep])
     times, export_rate, capture_rate = _times(path, h, frames, block, col, time_col, rows, notes)
     notes.extend(frame_jumps(frames, rows))
     bodies, marker_cols, rotation_type = _assets(path, h, groups, block, col, notes)
@@ -272,17 +273,20 @@ def read_motive(path, units: str | None = None, up: str = "y", frozen_as_occlude
     scale = UNIT_SCALE[unit]
     names, renamed = unique_names([b[0] for b in bodies], [b[1] for b in bodies])
     warnings += renamed
-    tracks, frozen = {}, []
-    for name, (_, bid, P, Q, err) in zip(names, bodies):
+    def one(name, body):
+        _, bid, P, Q, err = body
         tr = make_track(name, frames, times, P, Q, scale, up, err, bid, path=path, rows=rows)
         runs, repeats = _frozen(name, frames, P, Q, tr.valid, min_frozen_frames)
-        frozen += runs
         if frozen_as_occluded and repeats.any():
             v = tr.valid & ~repeats
             tr = replace(tr, valid=v, positions_m=np.where(v[:, None], tr.positions_m, np.nan),
                          quaternions_xyzw=np.where(v[:, None], tr.quaternions_xyzw, np.nan),
                          mean_marker_error_m=np.where(v, tr.mean_marker_error_m, np.nan))
-        tracks[name] = tr
+        return tr, runs
+
+    done = [one(name, body) for name, body in zip(names, bodies)]
+    tracks = {name: tr for name, (tr, _) in zip(names, done)}
+    frozen = [r for _, runs in done for r in runs]
     marker_names, _ = unique_names([m[0] for m in marker_cols], [m[1] for m in marker_cols])
     marker_tracks = {k: markers_to_world(block[:, [col[c] for c in m[2]]], scale, up)
                      for k, m in zip(marker_names, marker_cols)}

@@ -101,7 +101,7 @@ def read_qualisys(path, units: str | None = None, up: str = "z") -> Take:
     frames = (frame_numbers(path, blk.values[:, col[frame_col]], blk.rows) if frame_col is not None
               else np.arange(len(blk.rows)))
     keep, warnings = drop_repeats(path, frames, blk.rows, blk.values, "frame")
-    V, rows, frames = blk.values[keep], blk.rows[keep], frames[keep]
+    V, rows, frames = (blk.values, blk.rows, frames) if keep.all() else (blk.values[keep], blk.rows[keep], frames[keep])
     if time_col is not None:
         times, more = times_from_column(path, V[:, col[time_col]], frames, rate, rows, "Time")
         notes += more

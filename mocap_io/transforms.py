@@ -274,8 +274,7 @@ def quat_premultiply(a_xyzw: np.ndarray, q_xyzw: np.ndarray) -> np.ndarray:
                   [-y, x, w, z],
                   [-x, -y, -z, w]])
     out = np.asarray(q_xyzw, dtype=float) @ L.T
-    out[out[:, 3] < 0] *= -1.0
-    return out
+    return np.where(out[:, 3:] < 0, -out, out)
 
 
 def quat_continuous(q_xyzw: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:

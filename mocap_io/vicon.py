@@ -93,7 +93,7 @@ def _section_tracks(src: Source, name: str, row: int, off: int, end: int, units,
     col = {c: k for k, c in enumerate(cols)}
     frames = frame_numbers(path, blk.values[:, 0], blk.rows)
     keep, warnings = drop_repeats(path, frames, blk.rows, blk.values, "frame")
-    V, rows, frames = blk.values[keep], blk.rows[keep], frames[keep]
+    V, rows, frames = (blk.values, blk.rows, frames) if keep.all() else (blk.values[keep], blk.rows[keep], frames[keep])
     times = frames / rate
     notes += frame_jumps(frames, rows)
     scale = UNIT_SCALE[unit]

@@ -55,13 +55,14 @@ def main(argv=None) -> int:
         make_take(take, np.random.default_rng(a.seed), n_bodies=a.bodies, minutes=a.minutes)
         size_mb = take.stat().st_size / 1e6
         runs: dict[str, list[dict]] = {k: [] for k in MEASUREMENTS}
+        out_mb = float("nan")
         for r in range(a.repeats):
             for name in MEASUREMENTS:
                 res = measure(name, take, Path(d) / "poses.csv")
                 runs[name].append(res)
-                print(f"run {r + 1}: {name:24s} work {res['work_s']:6.2f} s, process {res['process_s']:6.2f} s, "
+                if (Path(d) / "poses.csv").exists():
+                            print(f"run {r + 1}: {name:24s} work {res['work_s']:6.2f} s, process {res['process_s']:6.2f} s, "
                       f"peak {res['peak_rss_mb']:6.0f} MB", flush=True)
-        out_mb = (Path(d) / "poses.csv").stat().st_size / 1e6
     best = {k: {"work_s": min(x["work_s"] for x in v), "process_s": min(x["process_s"] for x in v),
                 "peak_rss_mb": min(x["peak_rss_mb"] for x in v)} for k, v in runs.items()}
     ratios = {k: {"work_time": best[k]["work_s"] / best[BARE]["work_s"],

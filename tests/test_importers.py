@@ -174,7 +174,7 @@ def test_cli_convert_writes_the_canonical_csv(tmp_path):
     lines = out.read_text().splitlines()
     assert lines[0] == "time,body,x,y,z,qx,qy,qz,qw"
     assert len(lines) == 1 + 2 * 227
-    assert lines[1].startswith("0,RigidBody 01,") and lines[2].startswith("0,RigidBody 02,")
+    assert lines[1].startswith("0.0,RigidBody 01,") and lines[2].startswith("0.0,RigidBody 02,")
     table = pd.read_csv(out)
     take = read(F["motive_v1.22_2rigidbodies_euler_noRotType_mm_60of240Hz_markers"], units="mm")
     b = take.body("RigidBody 02")

@@ -102,6 +102,7 @@ def make_take(path: Path, rng: np.random.Generator, n_bodies: int = 10, minutes:
 def measure(name: str, path: Path, out: Path) -> dict:
     """One measurement in a fresh process: work and process seconds and peak resident memory (MB)."""
     imports, work = MEASUREMENTS[name]
+    Path(out).unlink(missing_ok=True)  # replacing a previous output would time the file system's unlink
     code = f"path = {str(path)!r}; out = {str(out)!r}\n" + _PROBE.format(imports=imports, work=work)
     t0 = time.perf_counter()
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
