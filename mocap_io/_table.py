@@ -276,7 +276,8 @@ def _parse_polars(source: Source, first_row: int, sep: str, cols: list[int]) -> 
     width = max(cols) + 1
     df = pl.read_csv(source.path, separator=sep, skip_rows=first_row - 1, has_header=False, quote_char=None,
                      schema={f"column_{j + 1}": pl.Float64 for j in range(width)}, columns=cols,
-                     null_values=list(NA_CELLS), truncate_ragged_lines=True, encoding="utf8-lossy")
+                     null_values=list(NA_CELLS), truncate_ragged_lines=True, encoding="utf8-lossy",
+                     extra_columns="ignore")
     return np.asfortranarray(df.to_numpy(), dtype=np.float64)
 
 
@@ -334,10 +335,8 @@ def read_numeric(source: Source, start: int, first_row: int, cols: list[int], la
     every = cols + [c for c in text_cols if c not in cols]
     need = (max(every) + 1 if every else 1) if min_cells is None else min_cells
     end = source.size if end is None else end
-    with ThreadPoolExecutor(1) as pool:  # the parse runs beside the scan (both release the GIL)
-        parse = pool.submit(_parse, source, start, end, sep, cols, first_row) if cols else None
-        starts, cells, keep = _scan(source, start, end, sep)
-        parsed = parse.result() if parse is not None else None
+    parsed = _parse(source, start, end, sep, cols, first_row) if cols else None  # uses both cores
+    starts, cells, keep = _scan(source, start, end, sep)
     rows = np.arange(len(starts)) + first_row
     short = np.flatnonzero(keep & (cells < need))
     if len(short):

@@ -28,12 +28,18 @@ def _interleaved(tracks) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
     B = len(tracks)
     if not B:
         return np.empty(0), np.empty(0, dtype=np.int32), np.empty((0, 7)), np.empty(0, dtype=bool)
-    pose = [np.hstack([tr.positions_m, tr.quaternions_xyzw]) for tr in tracks]
     t0 = tracks[0].times_s
     if all(np.array_equal(tr.times_s, t0) for tr in tracks[1:]) and np.all(np.diff(t0) > 0):
         n = len(t0)
-        return (np.repeat(t0, B), np.tile(np.arange(B, dtype=np.int32), n),
-                np.stack(pose, axis=1).reshape(n * B, 7), ~np.stack([tr.valid for tr in tracks], axis=1).reshape(-1))
+        pose = np.empty((n, B, 7))  # filled in place: one strided copy per body, then a free reshape
+        missing = np.empty((n, B), dtype=bool)
+        for j, tr in enumerate(tracks):
+            pose[:, j, :3] = tr.positions_m
+            pose[:, j, 3:] = tr.quaternions_xyzw
+            np.logical_not(tr.valid, out=missing[:, j])
+        return (np.repeat(t0, B), np.tile(np.arange(B, dtype=np.int32), n), pose.reshape(n * B, 7),
+                missing.reshape(-1))
+    pose = [np.hstack([tr.positions_m, tr.quaternions_xyzw]) for tr in tracks]
     t = np.concatenate([tr.times_s for tr in tracks])
     k = np.concatenate([np.full(len(tr.times_s), j, dtype=np.int32) for j, tr in enumerate(tracks)])
     i = np.concatenate([np.arange(len(tr.times_s)) for tr in tracks])
