@@ -9,6 +9,7 @@ names its row and column.
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 from concurrent.futures import ThreadPoolExecutor
@@ -145,15 +146,36 @@ class Source:
         return out
 
 
+class RowsUnconfirmed(Exception):
+    """The row check of an optimistic read found blank or short rows: read again, checked first."""
+
+
 @dataclass(frozen=True)
 class NumericBlock:
     """Parsed numeric rows: ``values`` (n, k) float64 for the requested columns (NaN where blank),
     ``rows`` (n,) their 1-based row numbers in the file, ``text`` column -> (n,) stripped strings for
-    the columns asked for as text. Blank rows are left out."""
+    the columns asked for as text. Blank rows are left out.
+
+    An optimistic block (``pending`` set) assumes every line is a full, non-blank row while its row
+    check runs in another thread; the work done on it goes inside ``with block.confirmed():``, which
+    waits for the check and raises :class:`RowsUnconfirmed` when the assumption was wrong (also in
+    place of an error raised inside, whose row number would then be wrong)."""
 
     values: np.ndarray
     rows: np.ndarray
     text: dict = field(default_factory=dict)
+    pending: object = None  # a Future of the row check's verdict (True: confirmed)
+
+    @contextlib.contextmanager
+    def confirmed(self):
+        try:
+            yield self
+        except MocapFormatError:
+            if self.pending is not None and not self.pending.result():
+                raise RowsUnconfirmed() from None
+            raise
+        if self.pending is not None and not self.pending.result():
+            raise RowsUnconfirmed()
 
 
 def _line_starts(arr: np.ndarray) -> np.ndarray:
@@ -320,22 +342,57 @@ def _columns(dfs: list[pd.DataFrame], cols: list[int]) -> np.ndarray:
     return values
 
 
+def _check_range(source: Source, values: np.ndarray, rows: np.ndarray, cols: list[int], labels: list[str]) -> None:
+    if not values.size or (np.fmax.reduce(values, axis=None) <= MAX_ABS_VALUE
+                           and np.fmin.reduce(values, axis=None) >= -MAX_ABS_VALUE):
+        return
+    big = ~(np.abs(values) <= MAX_ABS_VALUE) & ~np.isnan(values)
+    i, k = (int(v[0]) for v in np.nonzero(big))
+    raise MocapFormatError(source.path, f"value {float(values[i, k]):g} in column {cols[k] + 1} ({labels[k]}) "
+                                        f"is out of range (at most {MAX_ABS_VALUE:g} in magnitude)", row=int(rows[i]))
+
+
+def _optimistic(source: Source, start: int, end: int, sep: str, need: int, first_row: int, parsed: np.ndarray,
+                cols: list[int], labels: list[str]) -> NumericBlock:
+    """The parse as a block of rows ``first_row, first_row + 1, ...``, with the row check (every line a
+    full, non-blank row, as many lines as parsed rows) running in a thread beside the caller's work."""
+
+    def check() -> bool:
+        starts, cells, keep = _scan(source, start, end, sep)
+        return len(starts) == len(parsed) and bool(keep.all()) and not np.any(cells < need)
+
+    pool = ThreadPoolExecutor(1)
+    pending = pool.submit(check)
+    pool.shutdown(wait=False)
+    block = NumericBlock(parsed, np.arange(len(parsed)) + first_row, {}, pending)
+    try:
+        _check_range(source, parsed, block.rows, cols, labels)
+    except MocapFormatError:
+        if not pending.result():
+            raise RowsUnconfirmed() from None
+        raise
+    return block
+
+
 def read_numeric(source: Source, start: int, first_row: int, cols: list[int], labels: list[str],
                  sep: str = ",", min_cells: int | None = None, text_cols: tuple[int, ...] = (),
-                 end: int | None = None, max_cells: int | None = None) -> NumericBlock:
+                 end: int | None = None, max_cells: int | None = None, optimistic: bool = False) -> NumericBlock:
     """Parse the rows from byte ``start`` (file row ``first_row``, 1-based) to byte ``end`` (default:
     the end of the file).
 
     ``cols``: 0-based columns to read as numbers, named ``labels`` in messages; ``text_cols``: columns
     to return as stripped text (``NumericBlock.text``). A non-blank row with fewer than ``min_cells``
     cells (default: the last requested column + 1) is an error naming the row, as is a non-numeric cell
-    or a magnitude above :data:`MAX_ABS_VALUE` (infinities included).
+    or a magnitude above :data:`MAX_ABS_VALUE` (infinities included). ``optimistic``: return the parse
+    at once, with its row check running beside the caller's work (see :class:`NumericBlock`).
     """
     cols = list(cols)
     every = cols + [c for c in text_cols if c not in cols]
     need = (max(every) + 1 if every else 1) if min_cells is None else min_cells
     end = source.size if end is None else end
     parsed = _parse(source, start, end, sep, cols, first_row) if cols else None  # uses both cores
+    if optimistic and isinstance(parsed, np.ndarray) and not text_cols and max_cells is None:
+        return _optimistic(source, start, end, sep, need, first_row, parsed, cols, labels)
     starts, cells, keep = _scan(source, start, end, sep)
     rows = np.arange(len(starts)) + first_row
     short = np.flatnonzero(keep & (cells < need))
@@ -355,15 +412,7 @@ def read_numeric(source: Source, start: int, first_row: int, cols: list[int], la
             values = parsed if keep.all() else parsed[keep]
         else:  # a bad cell, or a line layout the first pass did not follow: the slow pass names the cell
             values = _slow_numeric(source, start, sep, width, cols, keep, rows, labels)
-    big = values[:0]
-    if values.size and not (np.fmax.reduce(values, axis=None) <= MAX_ABS_VALUE
-                            and np.fmin.reduce(values, axis=None) >= -MAX_ABS_VALUE):
-        big = ~(np.abs(values) <= MAX_ABS_VALUE) & ~np.isnan(values)
-    if big.any():
-        i, k = (int(v[0]) for v in np.nonzero(big))
-        raise MocapFormatError(source.path, f"value {float(values[i, k]):g} in column {cols[k] + 1} ({labels[k]}) "
-                                            f"is out of range (at most {MAX_ABS_VALUE:g} in magnitude)",
-                               row=int(kept[i]))
+    _check_range(source, values, kept, cols, labels)
     text = {}
     if text_cols and len(kept):
         df = _frame(source, start, len(starts), sep, width, list(text_cols), str)

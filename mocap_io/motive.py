@@ -20,7 +20,7 @@ from scipy.spatial.transform import Rotation
 
 from ._common import (UNIT_SCALE, drop_repeats, frame_jumps, frame_numbers, make_track, markers_to_world, no_rows,
                       times_from_column, unique_names)
-from ._table import Source, read_numeric
+from ._table import RowsUnconfirmed, Source, read_numeric
 from .atomic import atomic_write_text
 from .errors import MocapFormatError
 from .take import Take, TakeMetadata
@@ -250,46 +250,44 @@ def read_motive(path, units: str | None = None, up: str = "y", frozen_as_occlude
     if up not in ("y", "z"):
         raise ValueError(f"up must be 'y' or 'z', not {up!r}")
     src = Source.open(path)
-    path = src.path
     h = _header(src)
-    groups = _groups(path, h)
+    groups = _groups(src.path, h)
     if not markers:
         groups = {k: g for k, g in groups.items() if k[0] == "Rigid Body"}
+    args = (src, h, groups, units, up, frozen_as_occluded, min_frozen_frames)
+    try:  # rows checked beside the work; a file the check does not confirm is read again, checked first
+        return _body(*args, optimistic=True)
+    except RowsUnconfirmed:
+        return _body(*args, optimistic=False)
+
+
+def _body(src: Source, h: _Header, groups: dict, units, up: str, frozen_as_occluded: bool, min_frozen_frames: int,
+          optimistic: bool) -> Take:
+    path = src.path
     notes: list[str] = []
     unit, units_source = _units(path, h.meta, units, notes)
     time_col, cols, labels = _columns(path, h, groups)
-    blk = read_numeric(src, h.data_offset, h.axis_row + 1, cols, labels)
-    no_rows(path, len(blk.rows), "after the 'Frame' row", row=h.axis_row)
-    col = {c: k for k, c in enumerate(cols)}
-    frames = frame_numbers(path, blk.values[:, col[0]], blk.rows)
-    keep, warnings = drop_repeats(path, frames, blk.rows, blk.values, "frame")
-    block, rows, frames = (blk.values, blk.rows, frames) if keep.all() else (blk.values[keep], blk.rows[keep],
-                                                                             frames[keep])
-    times, export_rate, capture_rate = _times(path, h, frames, block, col, time_col, rows, notes)
-    notes.extend(frame_jumps(frames, rows))
-    bodies, marker_cols, rotation_type = _assets(path, h, groups, block, col, notes)
-    if unit is None:
-        unit, units_source = _guess_units(path, bodies, block, marker_cols, col)
-    scale = UNIT_SCALE[unit]
-    names, renamed = unique_names([b[0] for b in bodies], [b[1] for b in bodies])
-    warnings += renamed
-    def one(name, body):
-        _, bid, P, Q, err = body
-        tr = make_track(name, frames, times, P, Q, scale, up, err, bid, path=path, rows=rows)
-        runs, repeats = _frozen(name, frames, P, Q, tr.valid, min_frozen_frames)
-        if frozen_as_occluded and repeats.any():
-            v = tr.valid & ~repeats
-            tr = replace(tr, valid=v, positions_m=np.where(v[:, None], tr.positions_m, np.nan),
-                         quaternions_xyzw=np.where(v[:, None], tr.quaternions_xyzw, np.nan),
-                         mean_marker_error_m=np.where(v, tr.mean_marker_error_m, np.nan))
-        return tr, runs
-
-    done = [one(name, body) for name, body in zip(names, bodies)]
+    blk = read_numeric(src, h.data_offset, h.axis_row + 1, cols, labels, optimistic=optimistic)
+    with blk.confirmed():
+        no_rows(path, len(blk.rows), "after the 'Frame' row", row=h.axis_row)
+        col = {c: k for k, c in enumerate(cols)}
+        frames = frame_numbers(path, blk.values[:, col[0]], blk.rows)
+        keep, warnings = drop_repeats(path, frames, blk.rows, blk.values, "frame")
+        block, rows, frames = (blk.values, blk.rows, frames) if keep.all() else (blk.values[keep], blk.rows[keep],
+                                                                                 frames[keep])
+        times, export_rate, capture_rate = _times(path, h, frames, block, col, time_col, rows, notes)
+        notes.extend(frame_jumps(frames, rows))
+        bodies, marker_cols, rotation_type = _assets(path, h, groups, block, col, notes)
+        if unit is None:
+            unit, units_source = _guess_units(path, bodies, block, marker_cols, col)
+        names, renamed = unique_names([b[0] for b in bodies], [b[1] for b in bodies])
+        done = [_track(name, body, frames, times, UNIT_SCALE[unit], up, path, rows, frozen_as_occluded,
+                       min_frozen_frames) for name, body in zip(names, bodies)]
+        marker_names, _ = unique_names([m[0] for m in marker_cols], [m[1] for m in marker_cols])
+        marker_tracks = {k: markers_to_world(block[:, [col[c] for c in m[2]]], UNIT_SCALE[unit], up)
+                         for k, m in zip(marker_names, marker_cols)}
     tracks = {name: tr for name, (tr, _) in zip(names, done)}
-    frozen = [r for _, runs in done for r in runs]
-    marker_names, _ = unique_names([m[0] for m in marker_cols], [m[1] for m in marker_cols])
-    marker_tracks = {k: markers_to_world(block[:, [col[c] for c in m[2]]], scale, up)
-                     for k, m in zip(marker_names, marker_cols)}
+    warnings += renamed
     if not tracks:
         notes.append("no rigid body in the file")
     for w in warnings:
@@ -299,9 +297,22 @@ def read_motive(path, units: str | None = None, up: str = "y", frozen_as_occlude
         capture_rate_hz=capture_rate, export_rate_hz=export_rate, units=unit, units_source=units_source,
         rotation_type=rotation_type if tracks else h.meta.get("Rotation Type", ""), up_axis=up,
         start_frame=int(frames[0]) if len(frames) else 0, capture_start_time=h.meta.get("Capture Start Time", ""),
-        source_path=str(path), frozen_runs=tuple(frozen), notes=tuple(notes), warnings=tuple(warnings),
-        time_source="Time column" if time_col is not None else "frame / Export Frame Rate")
+        source_path=str(path), frozen_runs=tuple(r for _, runs in done for r in runs), notes=tuple(notes),
+        warnings=tuple(warnings), time_source="Time column" if time_col is not None else "frame / Export Frame Rate")
     return Take(bodies=tracks, metadata=metadata, markers=marker_tracks)
+
+
+def _track(name, body, frames, times, scale, up, path, rows, frozen_as_occluded, min_frozen_frames):
+    """One rigid body's track and its frozen runs."""
+    _, bid, P, Q, err = body
+    tr = make_track(name, frames, times, P, Q, scale, up, err, bid, path=path, rows=rows)
+    runs, repeats = _frozen(name, frames, P, Q, tr.valid, min_frozen_frames)
+    if frozen_as_occluded and repeats.any():
+        v = tr.valid & ~repeats
+        tr = replace(tr, valid=v, positions_m=np.where(v[:, None], tr.positions_m, np.nan),
+                     quaternions_xyzw=np.where(v[:, None], tr.quaternions_xyzw, np.nan),
+                     mean_marker_error_m=np.where(v, tr.mean_marker_error_m, np.nan))
+    return tr, runs
 
 
 def _assets(path, h: _Header, groups: dict, block: np.ndarray, col: dict, notes: list[str]):

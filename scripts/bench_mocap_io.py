@@ -61,7 +61,8 @@ def main(argv=None) -> int:
                 res = measure(name, take, Path(d) / "poses.csv")
                 runs[name].append(res)
                 if (Path(d) / "poses.csv").exists():
-                            print(f"run {r + 1}: {name:24s} work {res['work_s']:6.2f} s, process {res['process_s']:6.2f} s, "
+                    out_mb = (Path(d) / "poses.csv").stat().st_size / 1e6
+                print(f"run {r + 1}: {name:24s} work {res['work_s']:6.2f} s, process {res['process_s']:6.2f} s, "
                       f"peak {res['peak_rss_mb']:6.0f} MB", flush=True)
     best = {k: {"work_s": min(x["work_s"] for x in v), "process_s": min(x["process_s"] for x in v),
                 "peak_rss_mb": min(x["peak_rss_mb"] for x in v)} for k, v in runs.items()}
