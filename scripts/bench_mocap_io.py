@@ -66,7 +66,10 @@ def main(argv=None) -> int:
                       f"peak {res['peak_rss_mb']:6.0f} MB", flush=True)
     best = {k: {"work_s": min(x["work_s"] for x in v), "process_s": min(x["process_s"] for x in v),
                 "peak_rss_mb": min(x["peak_rss_mb"] for x in v)} for k, v in runs.items()}
+    med = {k: {f: float(np.median([x[f] for x in v])) for f in ("work_s", "process_s", "peak_rss_mb")}
+           for k, v in runs.items()}
     ratios = {k: {"work_time": best[k]["work_s"] / best[BARE]["work_s"],
+                  "work_time_median": med[k]["work_s"] / med[BARE]["work_s"],
                   "process_time": best[k]["process_s"] / best[BARE]["process_s"],
                   "peak_memory": best[k]["peak_rss_mb"] / best[BARE]["peak_rss_mb"]} for k in MEASUREMENTS if k != BARE}
     report = {"take": {"format": "Motive 1.23", "bodies": a.bodies, "minutes": a.minutes, "rate_hz": 240,
@@ -74,12 +77,13 @@ def main(argv=None) -> int:
                        "canonical_csv_mb": round(out_mb, 1)},
               "seed": a.seed, "commit": _commit(), "machine": {"cpu": _cpu(), "cores": os.cpu_count(),
                                                                "python": platform.python_version()},
-              "repeats": a.repeats, "best": best, "ratios_to_bare_read_csv": ratios, "runs": runs,
+              "repeats": a.repeats, "best": best, "median": med, "ratios_to_bare_read_csv": ratios, "runs": runs,
               "target": "convert and read at most 3x the time and 3x the peak memory of the bare read_csv"}
     atomic_write_text(a.out, json.dumps(report, indent=2) + "\n")
     for k, v in ratios.items():
-        print(f"{k}: {v['work_time']:.2f}x the bare read's time ({v['process_time']:.2f}x as whole processes), "
-              f"{v['peak_memory']:.2f}x its peak memory")
+        print(f"{k}: {v['work_time']:.2f}x the bare read's time, best against best ({v['work_time_median']:.2f}x "
+              f"median against median, {v['process_time']:.2f}x as whole processes), {v['peak_memory']:.2f}x its "
+              "peak memory")
     print(f"wrote {a.out}")
     ok = all(v["work_time"] <= 3 and v["peak_memory"] <= 3 for v in ratios.values())
     return 0 if ok else 1
