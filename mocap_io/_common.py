@@ -159,9 +159,9 @@ def up_rotation(up: str) -> np.ndarray:
 
 
 def check_positions(path, P_m: np.ndarray, rows: np.ndarray | None, name: str) -> None:
-    if not P_m.size or (np.fmax.reduce(P_m, axis=None) <= MAX_ABS_POSITION_M
-                        and np.fmin.reduce(P_m, axis=None) >= -MAX_ABS_POSITION_M):
-        return  # (NaN, an occlusion, passes)
+    hi = np.fmax.reduce(P_m, axis=None) if P_m.size else np.nan  # NaN (occlusions) skipped; NaN if all are
+    if np.isnan(hi) or (hi <= MAX_ABS_POSITION_M and np.fmin.reduce(P_m, axis=None) >= -MAX_ABS_POSITION_M):
+        return
     bad = np.flatnonzero(np.any(np.abs(P_m) > MAX_ABS_POSITION_M, axis=1))
     if len(bad):
         raise MocapFormatError(path, f"body {name!r}: position {np.abs(P_m[bad[0]]).max():g} m from the origin is "

@@ -343,8 +343,10 @@ def _columns(dfs: list[pd.DataFrame], cols: list[int]) -> np.ndarray:
 
 
 def _check_range(source: Source, values: np.ndarray, rows: np.ndarray, cols: list[int], labels: list[str]) -> None:
-    if not values.size or (np.fmax.reduce(values, axis=None) <= MAX_ABS_VALUE
-                           and np.fmin.reduce(values, axis=None) >= -MAX_ABS_VALUE):
+    if not values.size:
+        return
+    hi, lo = np.fmax.reduce(values, axis=None), np.fmin.reduce(values, axis=None)  # NaN only if all are
+    if np.isnan(hi) or (hi <= MAX_ABS_VALUE and lo >= -MAX_ABS_VALUE):
         return
     big = ~(np.abs(values) <= MAX_ABS_VALUE) & ~np.isnan(values)
     i, k = (int(v[0]) for v in np.nonzero(big))

@@ -328,3 +328,14 @@ def test_canonical_output_round_trips_the_take(tmp_path):
     v = b.valid
     assert np.allclose(table[["x", "y", "z"]].to_numpy()[v], b.positions_m[v], atol=1e-9)
     assert table[~v][["x", "qw"]].isna().all().all()
+
+
+def test_a_row_of_blank_cells_only_is_no_data(capsys, tmp_path):
+    """Every parsed value NaN (the range check must not look for a culprit that is not there)."""
+    text = lines(F["motive_v1.23_EMPTY_no_assets_360Hz_huLocaleTime"])[:7] + [","]
+    p = write(tmp_path, "m.csv", text)
+    code, out, err = cli(capsys, "info", p)
+    assert code == 2 and len(err) == 1 and "no data rows" in err[0]
+    take_text = lines(M123)[:7] + [",,,,,,,,,,"]
+    p = write(tmp_path, "m2.csv", take_text)
+    assert_bad(capsys, tmp_path, p, match="no data rows")
