@@ -2,7 +2,7 @@
 demonstration (Li & Berenson, ISRR 2016), as a PyBullet PR2 pipeline."""
 from pathlib import Path
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 HERE = Path(__file__).resolve().parent
 
@@ -13,7 +13,7 @@ setup(
     long_description=(HERE / "README.md").read_text(encoding="utf-8"),
     long_description_content_type="text/markdown",
     python_requires=">=3.10",
-    packages=["pipeline", "robots", "tasks", "mocap_io"],
+    packages=find_packages(include=["pipeline", "pipeline.*", "robots", "robots.*", "tasks", "tasks.*", "mocap_io"]),
     package_data={
         "tasks": ["*/demo.csv", "*/demo_truth.json"],
         "robots": ["data/*.json"],

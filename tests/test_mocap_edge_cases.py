@@ -42,6 +42,15 @@ def lines(path):
     return Path(path).read_text().splitlines()
 
 
+def with_cell(src, row: int, col: int, value: str) -> list[str]:
+    """The lines of ``src`` with cell ``col`` of line ``row`` (0-based, comma-separated) replaced."""
+    text = lines(src)
+    cells = text[row].split(",")
+    cells[col] = value
+    text[row] = ",".join(cells)
+    return text
+
+
 def write(tmp_path, name, text_lines, newline="\n"):
     p = tmp_path / name
     p.write_text(newline.join(text_lines) + newline)
@@ -121,33 +130,19 @@ def test_motive_fractional_frame_is_named_without_numpy_repr(capsys, tmp_path):
 
 
 def test_absurd_magnitudes_are_refused(capsys, tmp_path):
-    text = lines(M123)
-    cells = text[10].split(",")
-    cells[6] = "1e305"
-    text[10] = ",".join(cells)
-    p = write(tmp_path, "m.csv", text)
+    p = write(tmp_path, "m.csv", with_cell(M123, 10, 6, "1e305"))
     assert "row 11" in assert_bad(capsys, tmp_path, p, match="out of range")
-    cells[6] = "5e8"  # parses, but 500,000 km from the origin
-    text[10] = ",".join(cells)
-    p = write(tmp_path, "m.csv", text)
+    p = write(tmp_path, "m.csv", with_cell(M123, 10, 6, "5e8"))  # parses, but 500,000 km from the origin
     assert "row 11" in assert_bad(capsys, tmp_path, p, match="out of range (at most 1e+06 m)")
 
 
 def test_ros1_stamp_too_large_for_a_float(capsys, tmp_path):
-    text = lines(ROS1)
-    cells = text[3].split(",")
-    cells[2] = "9" * 400
-    text[3] = ",".join(cells)
-    p = write(tmp_path, "r.csv", text)
+    p = write(tmp_path, "r.csv", with_cell(ROS1, 3, 2, "9" * 400))
     assert "row 4" in assert_bad(capsys, tmp_path, p, match="header.stamp")
 
 
 def test_ros1_blank_stamp_is_an_error_not_a_nan_time(capsys, tmp_path):
-    text = lines(ROS1)
-    cells = text[5].split(",")
-    cells[2] = ""
-    text[5] = ",".join(cells)
-    p = write(tmp_path, "r.csv", text)
+    p = write(tmp_path, "r.csv", with_cell(ROS1, 5, 2, ""))
     assert "row 6" in assert_bad(capsys, tmp_path, p, match="blank header.stamp")
 
 
