@@ -1,6 +1,7 @@
 """Speed and memory of ``python -m mocap_io convert`` and ``mocap_io.read`` on a 10-body, 10-minute Motive take
-at 240 Hz, against a bare ``pandas.read_csv`` of the same file, each in its own process, alternating, best of
-``--repeats``. Writes ``--out`` (JSON) with the ratios, the seed, the commit and the machine.
+at 240 Hz, against a bare ``pandas.read_csv`` of the same file, each in its own process, alternating (the
+order rotates from one repeat to the next), best and median of ``--repeats``. Writes ``--out`` (JSON) with
+the ratios, the seed, the commit and the machine.
 
     python scripts/bench_mocap_io.py --out results/mocap_io/speed.json
 """
@@ -43,7 +44,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--minutes", type=float, default=10.0, help="length of the take (default 10)")
     ap.add_argument("--bodies", type=int, default=10, help="rigid bodies (default 10)")
-    ap.add_argument("--repeats", type=int, default=3, help="runs of each measurement (default 3)")
+    ap.add_argument("--repeats", type=int, default=9, help="runs of each measurement (default 9)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "mocap_io" / "speed.json")
     a = ap.parse_args(argv)
@@ -56,8 +57,9 @@ def main(argv=None) -> int:
         size_mb = take.stat().st_size / 1e6
         runs: dict[str, list[dict]] = {k: [] for k in MEASUREMENTS}
         out_mb = float("nan")
+        names = list(MEASUREMENTS)
         for r in range(a.repeats):
-            for name in MEASUREMENTS:
+            for name in names[r % len(names):] + names[:r % len(names)]:  # rotated: no measurement always first
                 res = measure(name, take, Path(d) / "poses.csv")
                 runs[name].append(res)
                 if (Path(d) / "poses.csv").exists():
