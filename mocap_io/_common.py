@@ -18,7 +18,7 @@ import numpy as np
 
 from .errors import MocapFormatError
 from .take import RigidBodyTrack
-from .transforms import R_ZUP_FROM_YUP, matrix_to_quat, quat_continuous, quat_premultiply
+from .transforms import R_ZUP_FROM_YUP, linear_columns, matrix_to_quat, quat_continuous, quat_premultiply
 
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 #: Largest frame number accepted.
@@ -195,7 +195,7 @@ def make_track(name: str, frames: np.ndarray, times: np.ndarray, P_file: np.ndar
                 U, _, Vt = np.linalg.svd(rot[valid])  # re-orthonormalise measured matrices
                 Qz[valid] = matrix_to_quat(Ru @ (U @ Vt))
         Qz = quat_continuous(Qz, valid)
-        Pz = P @ Ru.T
+        Pz = linear_columns(P, Ru)
         Pz[~valid] = np.nan
         err = (np.full(n, np.nan) if err_file is None
                else np.where(valid, np.asarray(err_file, dtype=float) * scale, np.nan))

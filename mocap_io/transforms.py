@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 __all__ = [
     "quat_to_matrix", "matrix_to_quat", "pose_from_pq", "pq_from_pose", "make_pose", "inv_pose",
     "rpy_to_matrix", "matrix_to_rpy", "axis_angle_matrix", "rotvec_to_matrix", "matrix_to_rotvec",
-    "quat_continuous", "quat_premultiply", "R_ZUP_FROM_YUP", "translation", "rotation_angle",
+    "quat_continuous", "quat_premultiply", "linear_columns", "R_ZUP_FROM_YUP", "translation", "rotation_angle",
 ]
 
 #: Rotation taking Y-up coordinates (Motive's default world) to our Z-up world: +90 deg about x.
@@ -266,15 +266,33 @@ def rotation_angle(R: np.ndarray) -> np.ndarray:
 
 def quat_premultiply(a_xyzw: np.ndarray, q_xyzw: np.ndarray) -> np.ndarray:
     """The Hamilton product ``a * q`` of one quaternion ``a`` (4,) with each of ``q`` (N, 4), xyzw, with
-    w >= 0: the rotation ``R(a) @ R(q)``. One (N, 4) x (4, 4) product: the left multiplication by ``a``
-    is linear in ``q`` (scipy's ``Rotation.__mul__`` costs 15x more on 10^5 quaternions)."""
+    w >= 0: the rotation ``R(a) @ R(q)``. The left multiplication by ``a`` is linear in ``q``: each
+    output column is a sum of input columns, written out (a BLAS product of these shapes stalls when
+    another thread is busy, and scipy's ``Rotation.__mul__`` costs 15x more on 10^5 quaternions)."""
     x, y, z, w = (float(v) for v in a_xyzw)
     L = np.array([[w, -z, y, x],  # rows: x, y, z, w of the product; columns: x, y, z, w of q
                   [z, w, -x, y],
                   [-y, x, w, z],
                   [-x, -y, -z, w]])
-    out = np.asarray(q_xyzw, dtype=float) @ L.T
-    return np.where(out[:, 3:] < 0, -out, out)
+    out = linear_columns(np.asarray(q_xyzw, dtype=float), L)
+    np.negative(out, out=out, where=out[:, 3:] < 0)
+    return out
+
+
+def linear_columns(X: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """``X @ M.T`` for a small matrix ``M`` (k, m) and ``X`` (N, m), column by column with the zero terms
+    left out (exact for the axis permutations of a world change)."""
+    out = np.empty((len(X), len(M)), order="F")
+    for i, row in enumerate(M):
+        terms = [(float(c), j) for j, c in enumerate(row) if c != 0.0]
+        if not terms:
+            out[:, i] = 0.0
+            continue
+        c, j = terms[0]
+        np.multiply(X[:, j], c, out=out[:, i])
+        for c, j in terms[1:]:
+            out[:, i] += c * X[:, j]
+    return out
 
 
 def quat_continuous(q_xyzw: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
@@ -296,5 +314,8 @@ def quat_continuous(q_xyzw: np.ndarray, valid: np.ndarray | None = None) -> np.n
     restart = np.concatenate([[True], d == 0])
     base = np.maximum.accumulate(np.where(restart, np.arange(len(v)), 0))
     flip = ((neg - neg[base]) % 2).astype(bool)
-    q[idx[flip]] *= -1.0
+    if flip.any():
+        sign = np.ones(len(q))
+        sign[idx[flip]] = -1.0
+        q *= sign[:, None]
     return q
