@@ -21,6 +21,7 @@ import pybullet as pb
 
 from mocap_io.atomic import atomic_write_bytes, atomic_write_text
 from .errors import PipelineError
+from .sources import content_hash, import_closure
 from .planning.runner import _json_default
 
 __all__ = ["RunConfig", "RunReport", "StageError", "run_task", "cache_dir", "cached_learn", "bench_run_dir"]
@@ -75,20 +76,16 @@ def cache_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "lfd_pr2" / "learned"
 
 
-#: the code that learning depends on: a change to any of these files invalidates the cached constraints
-_LEARNING_SOURCES = ("demonstration.py", "exploration.py", "guiding.py", "learning.py", "pose_constraint.py",
-                     "segmentation.py", "tsr.py", "reachability.py", "../tasks/scene.py", "../tasks/catalog.py",
-                     "../tasks/objects.py", "../tasks/geometry.py", "../robots/collision.py")
+#: where learning starts: every project file these import (directly or not) is part of the cache key
+_LEARNING_ENTRIES = ("pipeline.learning", "pipeline.demonstration", "tasks")
 
 
-def _code_hash() -> str:
-    h = hashlib.sha256()
-    here = Path(__file__).resolve().parent
-    for name in _LEARNING_SOURCES:
-        f = here / name
-        h.update(name.encode())
-        h.update(f.read_bytes() if f.exists() else b"-")
-    return h.hexdigest()[:16]
+def _code_hash(root: Path | None = None) -> str:
+    """The content of every source file learning can run (the mocap readers, tasks and robots included)
+    and of the robot data files: a change to any of them invalidates the cached constraints."""
+    root = Path(__file__).resolve().parents[1] if root is None else Path(root)
+    files = import_closure(_LEARNING_ENTRIES, root) + sorted((root / "robots" / "data").glob("*"))
+    return content_hash(files, root)
 
 
 def _cache_key(demo_file: Path, cfg: RunConfig, learn_cfg, task_name: str) -> str:
