@@ -236,6 +236,10 @@ def run_task(task_name: str, out_dir: Path, cfg: RunConfig = RunConfig(), say=pr
     except PipelineError as e:
         rep.failed_stage, rep.reason = stage, str(e)
         raise StageError(stage, str(e)) from e
+    except Exception as e:  # any other failure (bad input, a bug) is recorded too, then raised as it is
+        first = str(e).strip().splitlines()[0] if str(e).strip() else ""
+        rep.failed_stage, rep.reason = stage, f"{type(e).__name__}: {first}".rstrip(": ")
+        raise
     finally:
         rep.timings_s["total"] = round(time.perf_counter() - t_all, 3)
         rep.artefacts["report"] = str(out / "report.json")

@@ -181,3 +181,22 @@ def test_run_task_reports_the_failing_stage(tmp_path):
     assert rep["failed_stage"] == "plan" and not rep["success"]
     assert (out / "learned.json").exists() and (out / "ratio.png").exists()  # what was done is kept
     assert not (out / "path.npz").exists()
+
+
+def test_any_exception_in_a_stage_sets_failed_stage(tmp_path, monkeypatch):
+    """Not only pipeline errors: a stage that fails with any exception is named in report.json, with a
+    one-line reason, and the exception reaches the caller unchanged."""
+    import pytest
+
+    import pipeline.demonstration
+    from pipeline.run import RunConfig, run_task
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("the reader broke\nsecond line")
+
+    monkeypatch.setattr(pipeline.demonstration, "load_demonstration", broken)
+    with pytest.raises(RuntimeError, match="the reader broke"):
+        run_task("remove_nut", tmp_path / "run", RunConfig(video=False), say=lambda line: None)
+    rep = json.loads((tmp_path / "run" / "report.json").read_text())
+    assert rep["failed_stage"] == "demonstration" and not rep["success"]
+    assert rep["reason"] == "RuntimeError: the reader broke"
