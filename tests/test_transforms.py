@@ -105,3 +105,14 @@ def test_batch_rpy_matches_the_single_path_including_gimbal_lock():
     batch = matrix_to_rpy(R)
     assert np.allclose(batch, np.array([matrix_to_rpy(r) for r in R]), atol=1e-12)
     assert np.allclose(rpy_to_matrix(batch), R, atol=1e-9)
+
+
+def test_the_pose_module_loads_without_the_readers():
+    """Worker processes import ``mocap_io.transforms`` only; pandas and polars (0.6 s) stay out."""
+    import subprocess
+    import sys
+
+    code = ("import sys, mocap_io.transforms; "
+            "print(sorted(m for m in ('pandas', 'polars', 'pyarrow', 'mocap_io._table') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", r.stdout + r.stderr
