@@ -1,7 +1,8 @@
 """Which of this project's files a result depends on, by content: the stage cache's key.
 
 :func:`import_closure` follows the import statements (also those inside functions) of the project's
-packages from a few entry modules, so a change to any file that learning can run, the mocap readers
+packages from a few entry modules (and the ``_EXPORTS`` maps of the packages that import their names
+on first use), so a change to any file that learning can run, the mocap readers
 included, gives a new key, and a change to the planner or the video does not."""
 from __future__ import annotations
 
@@ -28,7 +29,12 @@ def _imports(root: Path, name: str, f: Path) -> set[str]:
     package = name if f.name == "__init__.py" else name.rpartition(".")[0]
     out: set[str] = set()
     for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"), filename=str(f))):
-        if isinstance(node, ast.Import):
+        if (isinstance(node, ast.Assign) and isinstance(node.value, ast.Dict)
+                and any(isinstance(t, ast.Name) and t.id == "_EXPORTS" for t in node.targets)):
+            # a package that imports its names on first use: {name: submodule} counts as importing them
+            out.update(f"{package}.{v.value}" for v in node.value.values
+                       if isinstance(v, ast.Constant) and isinstance(v.value, str))
+        elif isinstance(node, ast.Import):
             out.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
             if node.level:
