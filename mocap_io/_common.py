@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._table import first_out_of_range
 from .errors import MocapFormatError
 from .take import RigidBodyTrack
 from .transforms import R_ZUP_FROM_YUP, linear_columns, matrix_to_quat, quat_continuous, quat_premultiply
@@ -159,14 +160,25 @@ def up_rotation(up: str) -> np.ndarray:
 
 
 def check_positions(path, P_m: np.ndarray, rows: np.ndarray | None, name: str) -> None:
-    hi = np.fmax.reduce(P_m, axis=None) if P_m.size else np.nan  # NaN (occlusions) skipped; NaN if all are
-    if np.isnan(hi) or (hi <= MAX_ABS_POSITION_M and np.fmin.reduce(P_m, axis=None) >= -MAX_ABS_POSITION_M):
-        return
-    bad = np.flatnonzero(np.any(np.abs(P_m) > MAX_ABS_POSITION_M, axis=1))
-    if len(bad):
-        raise MocapFormatError(path, f"body {name!r}: position {np.abs(P_m[bad[0]]).max():g} m from the origin is "
+    at = first_out_of_range(P_m, MAX_ABS_POSITION_M)
+    if at is not None:
+        raise MocapFormatError(path, f"body {name!r}: position {np.abs(P_m[at[0]]).max():g} m from the origin is "
                                      f"out of range (at most {MAX_ABS_POSITION_M:g} m)",
-                               row=int(rows[bad[0]]) if rows is not None else None)
+                               row=int(rows[at[0]]) if rows is not None else None)
+
+
+def rate_hz(path, text: str, what: str, row: int, required: bool = False) -> float:
+    """A frame rate cell in Hz: NaN when blank (unless ``required``); not a number, or outside
+    0-1e6 Hz, raises."""
+    try:
+        rate = float(text.strip() or "nan")
+    except ValueError:
+        raise MocapFormatError(path, f"{what} {text.strip()[:30]!r} is not a number", row=row) from None
+    if np.isnan(rate) and required:
+        raise MocapFormatError(path, f"no {what}", row=row)
+    if not np.isnan(rate) and not 0 < rate <= 1e6:
+        raise MocapFormatError(path, f"{what} {rate:g} is out of range (above 0, at most 1e6 Hz)", row=row)
+    return rate
 
 
 def make_track(name: str, frames: np.ndarray, times: np.ndarray, P_file: np.ndarray, R_or_Q: np.ndarray,
@@ -182,12 +194,12 @@ def make_track(name: str, frames: np.ndarray, times: np.ndarray, P_file: np.ndar
             check_positions(path, P, rows, name)
         rot = np.asarray(R_or_Q, dtype=float)
         Ru = up_rotation(up)
-        Qz = np.full((n, 4), np.nan)
         if rot.ndim == 2:  # quaternions: rotated into the Z-up world as quaternions
             valid, Qn = _unit_quats(path, name, P, rot, rows)
             Qz = quat_premultiply(matrix_to_quat(Ru), Qn)  # NaN rows stay NaN
             Qz[~valid] = np.nan
         else:
+            Qz = np.full((n, 4), np.nan)
             det = np.linalg.det(np.nan_to_num(rot))
             valid = (np.all(np.isfinite(P), axis=1) & np.all(np.isfinite(rot.reshape(n, 9)), axis=1)
                      & (np.abs(det - 1.0) < 0.02))

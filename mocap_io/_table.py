@@ -1,11 +1,11 @@
 """The numeric body of a text export, parsed by whole columns.
 
 Every reader splits its file into a small header, which it parses itself by label, and a block of
-numeric rows, which :func:`read_numeric` parses here with pandas' C engine: the rows are scanned once
-with numpy for their starts, their cell counts and whether they are blank, so that every error names
-the file's own row number, and the cells become one float array without a Python step per cell or per
-row. Bad cells (text, a number out of range) fall back to a slower pass that finds the first one and
-names its row and column.
+numeric rows, which :func:`read_numeric` parses here: polars (pandas' C engine where polars refuses)
+turns the cells into one float array without a Python step per cell or per row, and a numpy pass over
+the rows finds their starts, their cell counts and whether they are blank, so that every error names
+the file's own row number. Bad cells (text, a number out of range) fall back to a slower pass that
+finds the first one and names its row and column.
 """
 from __future__ import annotations
 
@@ -22,7 +22,8 @@ import polars as pl
 
 from .errors import MocapFormatError
 
-__all__ = ["Source", "NumericBlock", "read_numeric", "MAX_ABS_VALUE", "NA_CELLS"]
+__all__ = ["Source", "NumericBlock", "RowsUnconfirmed", "read_numeric", "first_out_of_range", "MAX_ABS_VALUE",
+           "NA_CELLS"]
 
 #: Ranges longer than this are parsed as two halves in parallel.
 _PARALLEL_BYTES = 16 << 20
@@ -32,6 +33,8 @@ NA_CELLS = ("", "NaN", "nan", "NAN", "-nan", "-NaN", "+nan")
 MAX_ABS_VALUE = 1e12
 
 _NL, _CR = ord("\n"), ord("\r")
+
+
 class Source:
     """A file to parse. Its head is read for the header; the body is streamed in blocks for the scan and
     read by pandas from the file itself, so the whole file is in memory only where a reader asks for
@@ -167,14 +170,16 @@ class NumericBlock:
     pending: object = None  # a Future of the row check's verdict (True: confirmed)
 
     @contextlib.contextmanager
-    def confirmed(self):
+    def confirmed(self, wait_at_end: bool = True):
+        """Errors inside wait for the row check; so does the end of the block, unless ``wait_at_end``
+        is False (the check is then still pending for a later ``confirmed()``)."""
         try:
             yield self
         except MocapFormatError:
             if self.pending is not None and not self.pending.result():
                 raise RowsUnconfirmed() from None
             raise
-        if self.pending is not None and not self.pending.result():
+        if wait_at_end and self.pending is not None and not self.pending.result():
             raise RowsUnconfirmed()
 
 
@@ -265,15 +270,17 @@ def _slow_numeric(source: Source, start: int, sep: str, width: int, cols: list[i
 
 
 def _parse_range(source: Source, start: int, end: int, nrows: int | None, sep: str, cols: list[int]):
+    """Lines ``start:end`` (``nrows`` of them, when known) parsed by pandas; types inferred (a float
+    dtype costs 40 %)."""
     width = max(cols) + 1
-    if not source.on_disk:
-        return pd.read_csv(io.BytesIO(source.read(start, end - start)), **_options(sep, width, cols, None))
-    return _frame(source, start, nrows, sep, width, cols, None)  # inferred: a float dtype costs 40 %
+    if source.on_disk and (nrows is not None or end == source.size):
+        return _frame(source, start, nrows, sep, width, cols, None)
+    return pd.read_csv(io.BytesIO(source.read(start, end - start)), **_options(sep, width, cols, None))
 
 
 def _split(source: Source, start: int, end: int) -> tuple[int, int] | None:
-    """A line end near the middle of ``start:end`` and the number of lines before it, or None for a
-    short range (or one where a lone carriage return would make the count differ from pandas')."""
+    """A line end near the middle of ``start:end`` and the number of lines before it (counted as pandas
+    counts them), or None for a short range."""
     if end - start < _PARALLEL_BYTES:
         return None
     head = source.read(start + (end - start) // 2, 1 << 20)
@@ -281,14 +288,9 @@ def _split(source: Source, start: int, end: int) -> tuple[int, int] | None:
     if nl < 0:
         return None
     mid = start + (end - start) // 2 + nl + 1
-    lines, crs, crlfs = 0, 0, 0
-    for _, data in source.blocks(start, mid, 1 << 22):
-        arr = np.frombuffer(data, dtype=np.uint8)
-        ends = np.flatnonzero(arr == _NL)
-        lines += len(ends)
-        crs += int(np.count_nonzero(arr == _CR))
-        crlfs += int(np.count_nonzero(arr[ends[ends > 0] - 1] == _CR))
-    return (mid, lines) if crs == crlfs else None
+    lines = sum(len(_line_starts(np.frombuffer(data, dtype=np.uint8)))
+                for _, data in source.blocks(start, mid, 1 << 22))
+    return mid, lines
 
 
 def _parse_polars(source: Source, first_row: int, sep: str, cols: list[int]) -> np.ndarray:
@@ -342,16 +344,24 @@ def _columns(dfs: list[pd.DataFrame], cols: list[int]) -> np.ndarray:
     return values
 
 
-def _check_range(source: Source, values: np.ndarray, rows: np.ndarray, cols: list[int], labels: list[str]) -> None:
+def first_out_of_range(values: np.ndarray, bound: float) -> tuple[int, ...] | None:
+    """The index of the first value whose magnitude is over ``bound`` (inf included, NaN not), or None:
+    one max/min pass, and a search only when it fails."""
     if not values.size:
-        return
-    hi, lo = np.fmax.reduce(values, axis=None), np.fmin.reduce(values, axis=None)  # NaN only if all are
-    if np.isnan(hi) or (hi <= MAX_ABS_VALUE and lo >= -MAX_ABS_VALUE):
-        return
-    big = ~(np.abs(values) <= MAX_ABS_VALUE) & ~np.isnan(values)
-    i, k = (int(v[0]) for v in np.nonzero(big))
-    raise MocapFormatError(source.path, f"value {float(values[i, k]):g} in column {cols[k] + 1} ({labels[k]}) "
-                                        f"is out of range (at most {MAX_ABS_VALUE:g} in magnitude)", row=int(rows[i]))
+        return None
+    hi = np.fmax.reduce(values, axis=None)  # NaN only if every value is
+    if np.isnan(hi) or (hi <= bound and np.fmin.reduce(values, axis=None) >= -bound):
+        return None
+    return tuple(int(v[0]) for v in np.nonzero(~(np.abs(values) <= bound) & ~np.isnan(values)))
+
+
+def _check_range(source: Source, values: np.ndarray, rows: np.ndarray, cols: list[int], labels: list[str]) -> None:
+    at = first_out_of_range(values, MAX_ABS_VALUE)
+    if at is not None:
+        i, k = at
+        raise MocapFormatError(source.path, f"value {float(values[i, k]):g} in column {cols[k] + 1} ({labels[k]}) "
+                                            f"is out of range (at most {MAX_ABS_VALUE:g} in magnitude)",
+                               row=int(rows[i]))
 
 
 def _optimistic(source: Source, start: int, end: int, sep: str, need: int, first_row: int, parsed: np.ndarray,
@@ -367,12 +377,8 @@ def _optimistic(source: Source, start: int, end: int, sep: str, need: int, first
     pending = pool.submit(check)
     pool.shutdown(wait=False)
     block = NumericBlock(parsed, np.arange(len(parsed)) + first_row, {}, pending)
-    try:
+    with block.confirmed(wait_at_end=False):
         _check_range(source, parsed, block.rows, cols, labels)
-    except MocapFormatError:
-        if not pending.result():
-            raise RowsUnconfirmed() from None
-        raise
     return block
 
 

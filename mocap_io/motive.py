@@ -19,7 +19,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ._common import (UNIT_SCALE, drop_repeats, frame_jumps, frame_numbers, make_track, markers_to_world, no_rows,
-                      times_from_column, unique_names)
+                      rate_hz, times_from_column, unique_names)
 from ._table import RowsUnconfirmed, Source, read_numeric
 from .atomic import atomic_write_text
 from .errors import MocapFormatError
@@ -160,17 +160,6 @@ def _units(path, meta: dict, units: str | None, notes: list[str]) -> tuple[str |
                                  "Python), or --units auto for the magnitude heuristic", row=1)
 
 
-def _rate(path, meta: dict, key: str) -> float:
-    v = meta.get(key, "") or "nan"
-    try:
-        r = float(v)
-    except ValueError:
-        raise MocapFormatError(path, f"{key} {v!r} is not a number", row=1) from None
-    if np.isfinite(r) and not 0 < r <= 1e6:
-        raise MocapFormatError(path, f"{key} {r:g} is out of range (above 0, at most 1e6 Hz)", row=1)
-    return r
-
-
 def _rotation(path, name: str, g: dict, block: np.ndarray, col: dict, rot_type_raw: str,
               notes: list[str]) -> tuple[np.ndarray, str]:
     """(N, 4) xyzw quaternions in the file's world, and the rotation type."""
@@ -222,7 +211,8 @@ def _columns(path, h: _Header, groups: dict) -> tuple[int | None, list[int], lis
 
 
 def _times(path, h: _Header, frames, block, col, time_col, rows, notes) -> tuple[np.ndarray, float, float]:
-    export_rate, capture_rate = _rate(path, h.meta, "Export Frame Rate"), _rate(path, h.meta, "Capture Frame Rate")
+    export_rate, capture_rate = (rate_hz(path, h.meta.get(k, ""), k, row=1)
+                                 for k in ("Export Frame Rate", "Capture Frame Rate"))
     if time_col is not None:
         times, more = times_from_column(path, block[:, col[time_col]], frames, export_rate, rows, "Time")
         notes.extend(more)

@@ -11,7 +11,7 @@ import re
 import numpy as np
 
 from ._common import (UNIT_SCALE, check_args, drop_repeats, fixed_units, frame_jumps, frame_numbers, make_track,
-                      no_rows, times_from_column, unique_names)
+                      no_rows, rate_hz, times_from_column, unique_names)
 from ._table import Source, read_numeric
 from .errors import MocapFormatError
 from .take import Take, TakeMetadata
@@ -57,16 +57,6 @@ def _groups(head: list[str]) -> list[dict[str, int]]:
     return groups
 
 
-def _rate(path, meta) -> float:
-    try:
-        rate = float((meta.get("FREQUENCY") or ["nan"])[0])
-    except ValueError:
-        raise MocapFormatError(path, "FREQUENCY is not a number", row=1) from None
-    if np.isfinite(rate) and not 0 < rate <= 1e6:
-        raise MocapFormatError(path, f"FREQUENCY {rate:g} is out of range (above 0, at most 1e6 Hz)", row=1)
-    return rate
-
-
 def read_qualisys(path, units: str | None = None, up: str = "z") -> Take:
     """Read a QTM 6D TSV export. Times come from its ``Time`` column; positions are millimetres (the
     format's fixed unit: ``units`` may only confirm it)."""
@@ -77,7 +67,7 @@ def read_qualisys(path, units: str | None = None, up: str = "z") -> Take:
     meta, head_row, data_offset, head = _header(src)
     if "DATA_INCLUDED" not in meta and "BODY_NAMES" not in meta:
         raise MocapFormatError(path, "not a Qualisys QTM 6D TSV export (no DATA_INCLUDED / BODY_NAMES)", row=1)
-    rate = _rate(path, meta)
+    rate = rate_hz(path, (meta.get("FREQUENCY") or [""])[0], "FREQUENCY", row=1)
     included = " ".join(meta.get("DATA_INCLUDED", [])).upper()
     groups = _groups(head)
     names = [n for n in meta.get("BODY_NAMES", []) if n]
@@ -125,5 +115,6 @@ def read_qualisys(path, units: str | None = None, up: str = "z") -> Take:
                       rotation_type="matrix (column-major)", up_axis=up, start_frame=int(frames[0]),
                       capture_start_time=" ".join(meta.get("TIME_STAMP", [])), source_path=str(path),
                       notes=tuple(notes + ([] if bodies else ["no rigid body in the file"])),
-                      warnings=tuple(warnings), time_source="Time column" if time_col is not None else "frame / FREQUENCY")
+                      warnings=tuple(warnings),
+                      time_source="Time column" if time_col is not None else "frame / FREQUENCY")
     return Take(bodies=bodies, metadata=md)

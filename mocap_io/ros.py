@@ -74,7 +74,7 @@ def _stamp_seconds(path, text: np.ndarray, rows: np.ndarray, what: str) -> np.nd
     return out
 
 
-def _build(path, stamp_s, names, rows, P, Q, fmt, version, notes, up) -> Take:
+def _build(path, stamp_s, names, rows, P, Q, fmt, version, time_source, notes, up) -> Take:
     bodies, warnings = {}, []
     names = np.asarray(names, dtype=object)
     for name in dict.fromkeys(names.tolist()):
@@ -91,7 +91,7 @@ def _build(path, stamp_s, names, rows, P, Q, fmt, version, notes, up) -> Take:
     md = TakeMetadata(format=fmt, version=version, capture_rate_hz=rate, export_rate_hz=rate, units="m",
                       units_source="ROS messages are in metres", rotation_type="Quaternion", up_axis=up,
                       source_path=str(path), notes=tuple(notes), warnings=tuple(warnings),
-                      time_source=notes[0].removeprefix("times from ") if notes else "")
+                      time_source=time_source)
     return Take(bodies=bodies, metadata=md)
 
 
@@ -135,11 +135,12 @@ def read_ros1(path, up: str = "z", use_receive_time: bool = False, units: str | 
         use = col["%time"]
         notes.append("times from %time (receive time): every header.stamp is 0")
     stamp = _stamp_seconds(path, blk.text[use], blk.rows, "%time" if use == col["%time"] else "header.stamp")
+    source = "%time (receive time)" if use == col["%time"] else "header.stamp"
     if not notes:
-        notes.append(f"times from {'%time (receive time)' if use == col['%time'] else 'header.stamp'}")
+        notes.append(f"times from {source}")
     names = blk.text[name_col] if name_col is not None else np.full(len(blk.rows), "", dtype=object)
     names = np.where(names == "", path.stem, names)
-    return _build(path, stamp, names, blk.rows, blk.values[:, :3], blk.values[:, 3:], "ros1", kind, notes, up)
+    return _build(path, stamp, names, blk.rows, blk.values[:, :3], blk.values[:, 3:], "ros1", kind, source, notes, up)
 
 
 def read_ros2(path, up: str = "z", msg_type: str | None = None, units: str | None = None) -> Take:
@@ -168,4 +169,4 @@ def read_ros2(path, up: str = "z", msg_type: str | None = None, units: str | Non
     check_times(path, stamp, blk.rows, "stamp")
     names = np.where(blk.text[name_col] == "", path.stem, blk.text[name_col])
     return _build(path, stamp, names, blk.rows, blk.values[:, :3], blk.values[:, 3:], "ros2", msg_type,
-                  ["times from header.stamp"], up)
+                  "header.stamp", ["times from header.stamp"], up)

@@ -9,8 +9,8 @@ import re
 
 import numpy as np
 
-from ._common import (UNIT_SCALE, check_args, drop_repeats, frame_jumps, frame_numbers, make_track,
-                      markers_to_world, no_rows, unique_names, unit_from_label)
+from ._common import (UNIT_SCALE, check_args, drop_repeats, frame_jumps, frame_numbers, make_track, markers_to_world,
+                      no_rows, rate_hz, unique_names, unit_from_label)
 from ._table import Source, read_numeric
 from .errors import MocapFormatError
 from .take import Take, TakeMetadata
@@ -41,12 +41,7 @@ def _section_header(src: Source, name: str, row: int, off: int, end: int):
     lines = [(o, r) for o, r in src.csv_rows(6, start=off) if o < end]
     if len(lines) < 5:
         raise MocapFormatError(path, f"section {name}: truncated header", row=row)
-    try:
-        rate = float(lines[1][1][0])
-    except (ValueError, IndexError):
-        raise MocapFormatError(path, f"section {name}: no frame rate", row=row + 1) from None
-    if not (np.isfinite(rate) and 0 < rate <= 1e6):
-        raise MocapFormatError(path, f"section {name}: frame rate {rate:g} is out of range", row=row + 1)
+    rate = rate_hz(path, (lines[1][1] or [""])[0], f"frame rate of section {name}", row=row + 1, required=True)
     names_row, axis, units_row = lines[2][1], [c.strip() for c in lines[3][1]], lines[4][1]
     if len(axis) < 2 or axis[0] != "Frame":
         raise MocapFormatError(path, f"section {name}: the axis row does not start with 'Frame'", row=row + 3)
@@ -64,16 +59,17 @@ def _section_header(src: Source, name: str, row: int, off: int, end: int):
     return rate, groups, units_row, data_off
 
 
-def _unit(path, name, groups, units_row, keys, table, row, what) -> str | None:
+def _unit(path, name, groups, units_row, keys, lookup, row, what) -> str | None:
+    """The one unit the units row gives the ``keys`` columns (``lookup`` maps a cell to it), or None."""
     found = {units_row[j].strip() for _, g in groups for a, j in g.items()
              if a in keys and j < len(units_row) and units_row[j].strip()}
-    mapped = {table(u) if callable(table) else table.get(u.lower()) for u in found}
-    if None in mapped:
-        bad = next(u for u in found if (table(u) if callable(table) else table.get(u.lower())) is None)
-        raise MocapFormatError(path, f"section {name}: unknown {what} unit {bad!r} in the units row", row=row)
-    if len(mapped) > 1:
+    mapped = {u: lookup(u) for u in found}
+    bad = sorted(u for u, m in mapped.items() if m is None)
+    if bad:
+        raise MocapFormatError(path, f"section {name}: unknown {what} unit {bad[0]!r} in the units row", row=row)
+    if len(set(mapped.values())) > 1:
         raise MocapFormatError(path, f"section {name}: mixed {what} units {sorted(found)}", row=row)
-    return mapped.pop() if mapped else None
+    return next(iter(mapped.values()), None)
 
 
 def _section_tracks(src: Source, name: str, row: int, off: int, end: int, units, up, bodies, markers, notes):
@@ -103,7 +99,8 @@ def _section_tracks(src: Source, name: str, row: int, off: int, end: int, units,
             if all(a in g for a in "XYZ"):
                 markers[label] = markers_to_world(pick(g, "XYZ"), scale, up)
         return rate, unit, frames, warnings
-    angle = _unit(path, name, groups, units_row, ("RX", "RY", "RZ"), _ANGLE_UNITS, row + 4, "angle") or "deg"
+    angle = _unit(path, name, groups, units_row, ("RX", "RY", "RZ"), lambda u: _ANGLE_UNITS.get(u.lower()), row + 4,
+                  "angle") or "deg"
     labels, renamed = unique_names([label for label, _ in groups] if name == "Segments" else [])
     for label, (_, g) in zip(labels, groups):
         need = ["RX", "RY", "RZ", "TX", "TY", "TZ"]
