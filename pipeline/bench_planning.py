@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import multiprocessing as mp
 import platform
@@ -18,7 +19,7 @@ __all__ = ["run_trials", "trial_row", "summarize", "breakdown", "markdown", "mac
 
 FIELDS = ["task", "method", "seed", "status", "reason", "time_s", "n_waypoints", "validation_checks",
           "collision_checks", "check_time_s", "clearance_time_s", "projection_time_s", "ik_time_s",
-          "check_cost_us", "machine"]
+          "check_cost_us", "path_sha", "machine"]
 
 
 _CACHE: dict = {}  # per worker process: task name -> (client, scene), kept between trials
@@ -53,7 +54,15 @@ def trial_row(task_name: str, method: str, seed: int, timeout_s: float, learned)
             "collision_checks": c.get("collision_check", 0), "check_time_s": t.get("collision_check", 0.0),
             "clearance_time_s": t.get("clearance_query", 0.0), "projection_time_s": t.get("projection", 0.0),
             "ik_time_s": t.get("ik", 0.0), "check_cost_us": info.get("check_cost_us", 0.0),
-            "machine": machine_label()}
+            "path_sha": _path_sha(res.path), "machine": machine_label()}
+
+
+def _path_sha(path) -> str:
+    """The first 16 hex digits of the SHA-256 of the path's float64 bytes ("" without a path): two runs
+    found the same path exactly when these agree."""
+    if path is None:
+        return ""
+    return hashlib.sha256(np.ascontiguousarray(path, dtype=np.float64).tobytes()).hexdigest()[:16]
 
 
 def machine_label() -> str:
