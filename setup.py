@@ -12,7 +12,7 @@ setup(
     description="Guiding constraints for narrow passages from one demonstration (Li & Berenson 2016) on a PyBullet PR2",
     long_description=(HERE / "README.md").read_text(encoding="utf-8"),
     long_description_content_type="text/markdown",
-    python_requires=">=3.10",
+    python_requires=">=3.11",
     packages=find_packages(include=["pipeline", "pipeline.*", "robots", "robots.*", "tasks", "tasks.*", "mocap_io"]),
     package_data={
         "tasks": ["*/demo.csv", "*/demo_truth.json"],
@@ -41,5 +41,16 @@ setup(
         "bench": ["cvxpy>=1.3"],
         "dev": ["pytest>=7", "hypothesis>=6.80", "cvxpy>=1.3"],
     },
-    scripts=[],
+    entry_points={
+        "console_scripts": [
+            "lfd-run = pipeline.cli.run_task:main",
+            "lfd-learn = pipeline.cli.learn:main",
+            "lfd-plan = pipeline.cli.plan:main",
+            "lfd-show = pipeline.cli.show_task:main",
+            "lfd-make-demos = pipeline.cli.make_demos:main",
+            "lfd-collision-pairs = pipeline.cli.collision_pairs:main",
+            "lfd-benchmark = pipeline.benchmarks.cli.benchmark:main",
+            "lfd-mocap = mocap_io.__main__:main",
+        ],
+    },
 )

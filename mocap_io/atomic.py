@@ -1,12 +1,13 @@
 """Atomic file output: write to a temporary file beside the target, then rename over it."""
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from pathlib import Path
 from typing import BinaryIO, Callable
 
-__all__ = ["atomic_write_text", "atomic_write_bytes", "atomic_write_with", "umask_mode"]
+__all__ = ["atomic_write_text", "atomic_write_bytes", "atomic_write_with", "atomic_write_json", "jsonable", "umask_mode"]
 
 
 def umask_mode() -> int:
@@ -43,3 +44,16 @@ def atomic_write_with(path, write: Callable[[BinaryIO], object]) -> Path:
 
 def atomic_write_text(path, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def jsonable(o):
+    """``json.dumps``' ``default``: numpy arrays as lists, numpy scalars as Python numbers, anything else
+    by its ``str``."""
+    if hasattr(o, "tolist"):
+        return o.tolist()
+    return str(o)
+
+
+def atomic_write_json(path, obj, indent: int | None = 1) -> Path:
+    """``obj`` as JSON (numpy values converted by :func:`jsonable`), written atomically."""
+    return atomic_write_text(path, json.dumps(obj, indent=indent, default=jsonable))

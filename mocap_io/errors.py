@@ -1,10 +1,12 @@
-"""One exception type for every malformed input file."""
+"""One exception type for every malformed input file, inside the project's hierarchy (:mod:`pipeline.errors`)."""
 from __future__ import annotations
+
+from pipeline.errors import InputError
 
 __all__ = ["MocapFormatError"]
 
 
-class MocapFormatError(ValueError):
+class MocapFormatError(InputError):
     """A file that cannot be read as the mocap export it claims to be.
 
     ``str(err)`` is one line naming the file, the row (1-based, as a spreadsheet shows it) when known,
@@ -17,3 +19,6 @@ class MocapFormatError(ValueError):
         self.problem = problem
         where = f"{self.path}, row {row}" if row is not None else self.path
         super().__init__(f"{where}: {problem}")
+
+    def __reduce__(self):  # picklable across worker processes
+        return (type(self), (self.path, self.problem, self.row))

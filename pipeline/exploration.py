@@ -16,15 +16,22 @@ import logging
 import math
 import multiprocessing as mp
 import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
 import numpy as np
+import pybullet as pb
 
 from mocap_io.transforms import make_pose, matrix_to_quat
-from .tsr import TSR
+from robots.kinematics import IKConfig
+from tasks import build_scene, get_task
+from tasks.scene import object_radius
+from .errors import LearningError
+from .tsr import TSR, tsr_from_dict
 
-__all__ = ["ExplorationConfig", "PoseExploration", "ExplorationResult", "explore", "object_radius", "explore_logged",
-           "replay_queries"]
+__all__ = ["ExplorationConfig", "PoseExploration", "ExplorationResult", "ExplorationScales", "QueryChecker",
+           "explore", "explore_pose", "exploration_scales"]
 
 log = logging.getLogger(__name__)
 
@@ -67,48 +74,22 @@ class ExplorationResult:
     n_processes: int = 1  # processes that explored (this one and the helpers started)
 
 
-def object_radius(task) -> float:
-    from tasks.scene import moving_body_geometry
+class QueryChecker:
+    """Object-only checks of world poses (``chk(p, q) -> in collision``, ``chk.clearance_pq(p, q, cap)``),
+    counted in ``n``. Pass a subclass to :func:`explore_pose` to record or time the queries."""
 
-    pts = np.concatenate(moving_body_geometry(task).pieces)
-    return float(np.max(np.linalg.norm(pts, axis=1)))
-
-
-class _Checker:
-    """Object-only checks of world poses, counted; ``log`` (a list) records every query as
-    (p, q, cap) with cap None for a contact check, so that a benchmark can replay them bare (their time is
-    measured there, not here: timing each ~20 us query would itself cost a few percent)."""
-
-    def __init__(self, scene, log: list | None = None):
+    def __init__(self, scene):
         self.n = 0
-        self.log = log
         self._coll = scene.object_in_collision_pq
         self._clear = scene.object_clearance_pq
 
     def __call__(self, p, q) -> bool:
         self.n += 1
-        if self.log is not None:
-            self.log.append((p, q, None))
         return self._coll(p, q)
 
     def clearance_pq(self, p, q, cap: float) -> float:
         self.n += 1
-        if self.log is not None:
-            self.log.append((p, q, cap))
         return self._clear(p, q, cap)
-
-
-def replay_queries(scene, log: list) -> float:
-    """Seconds to run the logged queries again with nothing else in the loop (the raw PyBullet cost of an
-    exploration's checks)."""
-    coll, clear = scene.object_in_collision_pq, scene.object_clearance_pq
-    t0 = time.perf_counter()
-    for p, q, cap in log:
-        if cap is None:
-            coll(p, q)
-        else:
-            clear(p, q, cap)
-    return time.perf_counter() - t0
 
 
 def _qmul(a, b):
@@ -119,7 +100,7 @@ def _qmul(a, b):
             aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
 
 
-def _line_free(chk: _Checker, q0, p0, q1, p1, radius: float, res: float) -> bool:
+def _line_free(chk: QueryChecker, q0, p0, q1, p1, radius: float, res: float) -> bool:
     """Is the straight SE(3) line from world pose (p0, q0) to (p1, q1) free (xyzw quaternions, metres)?
 
     Conservative advancement: at parameter s the object is d(s) away from the environment, and no point
@@ -200,24 +181,45 @@ def _qmul_left(a: np.ndarray, B: np.ndarray) -> np.ndarray:
     return out
 
 
-def _explore_pose(scene, T_world_ref, T_demo, pose_tsr: TSR, cfg: ExplorationConfig, half_m: float, radius: float,
-                  res: float, rng: np.random.Generator, reachable=None, log: list | None = None) -> PoseExploration:
-    """Explore around one demonstrated pose; ``reachable(T_ref_obj) -> bool`` filters samples when given;
-    ``log`` collects the PyBullet queries (see :class:`_Checker`).
+@dataclass(frozen=True)
+class ExplorationScales:
+    """Lengths of one task's exploration (m): the object's radius, the half-width of the translation cube,
+    and the line-check resolution (half the tightest clearance)."""
 
-    Candidates are drawn in batches sized by the pose constraint's acceptance rate and the feasible rate
-    so far (the cup's upright box accepts ~8 % of them), so that sampling costs a few numpy calls per pose
-    and few candidates beyond those used."""
-    chk = _Checker(scene, log)
-    max_angle = min(cfg.rotation_max_rad, cfg.rotation_rim_factor * half_m / radius)
+    radius_m: float
+    half_m: float
+    res_m: float
+
+
+def exploration_scales(task, cfg: ExplorationConfig) -> ExplorationScales:
+    radius = object_radius(task)
+    return ExplorationScales(radius, cfg.translation_scale * radius, task.tightest_clearance_m / 2)
+
+
+@dataclass
+class _Samples:
+    """The samples drawn around one pose: (k, 4, 4) in the reference frame, feasibility (k,), and the
+    feasible ones' world positions and xyzw quaternions as PyBullet takes them."""
+
+    samples: np.ndarray
+    feasible: np.ndarray
+    pw: list
+    qw: list
+
+
+def _draw_samples(chk: QueryChecker, T_world_ref, T_demo, pose_tsr: TSR, cfg: ExplorationConfig,
+                  sc: ExplorationScales, rng: np.random.Generator, reachable) -> _Samples:
+    """Samples around ``T_demo`` inside the pose constraint until ``n_feasible_max`` feasible or
+    ``n_total_max`` in all. Candidates are drawn in batches sized by the pose constraint's acceptance rate
+    and the feasible rate so far (the cup's upright box accepts ~8 % of them), so that sampling costs a
+    few numpy calls per pose and few candidates beyond those used."""
+    max_angle = min(cfg.rotation_max_rad, cfg.rotation_rim_factor * sc.half_m / sc.radius_m)
     Rw_demo = T_world_ref[:3, :3] @ T_demo[:3, :3]
     q_w_demo = matrix_to_quat(Rw_demo)
     p_w_demo = T_world_ref[:3, :3] @ T_demo[:3, 3] + T_world_ref[:3, 3]
     kept_R, kept_P, kept_pw, kept_qw, feas = [], [], [], [], []
-    n_feas = 0
-    draws = accepted = 0
+    n_feas = draws = accepted = 0
     limit = cfg.max_resample * cfg.n_total_max
-    n_total_max, n_feasible_max = cfg.n_total_max, cfg.n_feasible_max
     while len(feas) < cfg.n_total_max and n_feas < cfg.n_feasible_max and draws <= limit:
         # samples still needed: to the total cap, or to the feasible cap at the feasible rate seen so far
         f_rate = (n_feas + 1.0) / (len(feas) + 1.0)
@@ -234,7 +236,7 @@ def _explore_pose(scene, T_world_ref, T_demo, pose_tsr: TSR, cfg: ExplorationCon
             continue
         R = T_demo[:3, :3] @ dR
         # translations (independent of the rotation) only for the candidates the constraint kept
-        dP = rng.uniform(-half_m, half_m, (n_ok, 3))
+        dP = rng.uniform(-sc.half_m, sc.half_m, (n_ok, 3))
         P = T_demo[:3, 3] + dP
         ps = (p_w_demo + dP @ T_world_ref[:3, :3].T).tolist()
         qs = _qmul_left(q_w_demo, dq).tolist()
@@ -249,70 +251,79 @@ def _explore_pose(scene, T_world_ref, T_demo, pose_tsr: TSR, cfg: ExplorationCon
                 n_feas += 1
                 kept_pw.append(p)
                 kept_qw.append(q)
-                if n_feas >= n_feasible_max:
+                if n_feas >= cfg.n_feasible_max:
                     break
-            if len(feas) >= n_total_max:
+            if len(feas) >= cfg.n_total_max:
                 break
         kept_R.append(R[used])
         kept_P.append(P[used])
     samples = np.repeat(np.eye(4)[None], len(feas), axis=0)
     if feas:
         samples[:, :3, :3], samples[:, :3, 3] = np.concatenate(kept_R), np.concatenate(kept_P)
-    feas = np.array(feas, dtype=bool)
-    fidx = np.flatnonzero(feas)
-    # the graph's nodes: 0 is the demonstrated pose, node l >= 1 is feasible sample fidx[l - 1]
-    Pw = [p_w_demo.tolist()] + kept_pw  # world poses of the nodes, as PyBullet takes them
-    Qw = [q_w_demo.tolist()] + kept_qw
-    demo_ok = not chk(Pw[0], Qw[0])
-    connected = np.zeros(len(samples), dtype=bool)
+    return _Samples(samples, np.array(feas, dtype=bool), [p_w_demo.tolist()] + kept_pw,
+                    [q_w_demo.tolist()] + kept_qw)
+
+
+def _connected_class(chk: QueryChecker, Pw: list, Qw: list, demo_ok: bool, cfg: ExplorationConfig,
+                     sc: ExplorationScales) -> np.ndarray:
+    """Which graph nodes (0: the demonstrated pose, l >= 1: the feasible samples, world poses ``Pw``,
+    ``Qw``) join the class of the demonstrated pose, or of the feasible node nearest to it when it
+    collides, by straight SE(3) lines to one of their ``max_neighbors`` nearest members. Returns (nodes,)."""
+    # pose metric for "nearest": translation + radius x rotation angle, all pairs at once
+    quat, pos = np.asarray(Qw), np.asarray(Pw)
+    D = (np.linalg.norm(pos[:, None] - pos[None], axis=2)
+         + sc.radius_m * 2.0 * np.arccos(np.clip(np.abs(quat @ quat.T), 0.0, 1.0)))
+    joined = np.zeros(len(Pw), dtype=bool)
+    first = 0 if demo_ok else 1 + int(np.argmin(D[0, 1:]))
+    joined[first] = True
+    order = 1 + np.argsort(D[0, 1:], kind="stable")
+    pending = [int(lk) for lk in order if not joined[lk]]
+    mem = np.empty(len(Pw), dtype=np.int64)  # the class's nodes, in order of joining
+    mem[0] = first
+    cnt = 1
+    kn = cfg.max_neighbors
+    changed = True
+    while pending and changed:
+        changed = False
+        rest = []
+        for lk in pending:
+            m = mem[:cnt]
+            near = m if cnt <= kn else m[np.argsort(D[lk, m], kind="stable")[:kn]]
+            qk, pk = Qw[lk], Pw[lk]
+            if any(_line_free(chk, Qw[M], Pw[M], qk, pk, sc.radius_m, sc.res_m) for M in near.tolist()):
+                joined[lk] = True
+                mem[cnt] = lk
+                cnt += 1
+                changed = True
+            else:
+                rest.append(lk)
+        pending = rest
+    return joined
+
+
+def explore_pose(scene, T_world_ref, T_demo, pose_tsr: TSR, cfg: ExplorationConfig, sc: ExplorationScales,
+                 rng: np.random.Generator, reachable=None, checker: QueryChecker | None = None) -> PoseExploration:
+    """Explore around one demonstrated pose (Section 4.2): samples, their feasibility, and the class
+    connected to the demonstrated pose. ``reachable(T_ref_obj) -> bool`` filters samples when given;
+    ``checker`` (default: a :class:`QueryChecker` of ``scene``) answers the PyBullet queries."""
+    chk = QueryChecker(scene) if checker is None else checker
+    sm = _draw_samples(chk, T_world_ref, T_demo, pose_tsr, cfg, sc, rng, reachable)
+    demo_ok = not chk(sm.pw[0], sm.qw[0])
+    connected = np.zeros(len(sm.samples), dtype=bool)
+    fidx = np.flatnonzero(sm.feasible)
     if len(fidx):
-        # pose metric for "nearest": translation + radius x rotation angle, all pairs at once
-        quat = np.asarray(Qw)
-        pos = np.asarray(Pw)
-        D = (np.linalg.norm(pos[:, None] - pos[None], axis=2)
-             + radius * 2.0 * np.arccos(np.clip(np.abs(quat @ quat.T), 0.0, 1.0)))
-        joined = np.zeros(len(Pw), dtype=bool)
-        if demo_ok:
-            first = 0
-        else:  # the class nearest to the (colliding) demonstrated pose
-            first = 1 + int(np.argmin(D[0, 1:]))
-        joined[first] = True
-        order = 1 + np.argsort(D[0, 1:], kind="stable")
-        pending = [int(lk) for lk in order if not joined[lk]]
-        mem = np.empty(len(Pw), dtype=np.int64)  # the class's nodes, in order of joining
-        mem[0] = first
-        cnt = 1
-        kn = cfg.max_neighbors
-        changed = True
-        while pending and changed:
-            changed = False
-            rest = []
-            for lk in pending:
-                m = mem[:cnt]
-                near = m if cnt <= kn else m[np.argsort(D[lk, m], kind="stable")[:kn]]
-                qk, pk = Qw[lk], Pw[lk]
-                if any(_line_free(chk, Qw[M], Pw[M], qk, pk, radius, res) for M in near.tolist()):
-                    joined[lk] = True
-                    mem[cnt] = lk
-                    cnt += 1
-                    changed = True
-                else:
-                    rest.append(lk)
-            pending = rest
-        connected[fidx] = joined[1:]
-    return PoseExploration(samples=samples, feasible=feas, connected=connected, demo_feasible=demo_ok,
+        connected[fidx] = _connected_class(chk, sm.pw, sm.qw, demo_ok, cfg, sc)[1:]
+    return PoseExploration(samples=sm.samples, feasible=sm.feasible, connected=connected, demo_feasible=demo_ok,
                            n_checks=chk.n)
 
 
-# ----------------------------------------------------------------------------- workers
+# ----------------------------------------------------------------------------- worker processes
 _W: dict = {}
 
 
 def _worker_init(task_name: str, with_reach: bool = False):
-    import pybullet as pb
-
-    from tasks import build_scene, get_task
-
+    """Build this process's scene of the task (and, for ``reject_unreachable``, the PR2 in a second
+    client, so object checks stay robot-free)."""
     _worker_close()
     task = get_task(task_name)
     client = pb.connect(pb.DIRECT)
@@ -320,9 +331,7 @@ def _worker_init(task_name: str, with_reach: bool = False):
     _W["scene"] = build_scene(task, client)
     _W["task"] = task
     _W["reach"] = None
-    if with_reach:  # the PR2 lives in a second client, so object checks stay robot-free
-        from robots.kinematics import IKConfig
-
+    if with_reach:
         rclient = pb.connect(pb.DIRECT)
         _W["clients"].append(rclient)
         rscene = build_scene(task, rclient, with_robot=True, attach=False)
@@ -336,8 +345,6 @@ def _worker_init(task_name: str, with_reach: bool = False):
 
 
 def _worker_close():
-    import pybullet as pb
-
     for c in _W.pop("clients", []):
         try:
             pb.disconnect(c)
@@ -347,9 +354,8 @@ def _worker_close():
 
 
 def _worker_run(args):
-    idx, T_demos, pose_tsr_d, cfg, half_m, radius, res, seed = args
-    from .tsr import tsr_from_dict
-
+    """One job: explore the poses ``idx`` (each with its own generator seeded by (seed, i))."""
+    idx, T_demos, pose_tsr_d, cfg, sc, seed = args
     scene, task = _W["scene"], _W["task"]
     pose_tsr = tsr_from_dict(pose_tsr_d)
     out = []
@@ -359,106 +365,67 @@ def _worker_run(args):
         if _W.get("reach") is not None:
             ik_rng = np.random.default_rng([seed, i, 1])
             reach = lambda S, f=_W["reach"], g=ik_rng: f(S, g)  # noqa: E731
-        out.append((i, _explore_pose(scene, task.T_world_ref, T, pose_tsr, cfg, half_m, radius, res, rng, reach)))
+        out.append((i, explore_pose(scene, task.T_world_ref, T, pose_tsr, cfg, sc, rng, reach)))
     return out
 
 
-def _take(counter) -> int:
-    with counter.get_lock():
-        j = counter.value
-        counter.value = j + 1
-    return j
-
-
-def _child_loop(task_name: str, with_reach: bool, jobs: list, counter, results):
-    """A helper process: take the next job from the shared counter until none is left."""
-    import traceback
-
-    try:
-        _worker_init(task_name, with_reach)
-        while (j := _take(counter)) < len(jobs):
-            results.put(("ok", _worker_run(jobs[j])))
-    except BaseException:  # reported to the parent, which raises it
-        results.put(("error", traceback.format_exc()))
-    finally:
-        _worker_close()
-
-
 def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
-    """Run the jobs in this process and up to ``cfg.n_workers - 1`` helper processes that share one job
-    counter; whoever is free takes the next job. The helpers start as soon as the jobs left, at the pace
-    of this process's last job, would take more than ``cfg.helper_min_work_s`` (a helper's start-up, ~0.5-1 s,
-    costs more than it saves on a short exploration); this process keeps working while they start. Each
-    pose has its own seed, so who ran it does not matter. Returns the number of processes that ran."""
-    from queue import Empty
+    """Run the jobs in this process and in up to ``cfg.n_workers - 1`` helper processes (a
+    ``ProcessPoolExecutor`` whose initializer builds each helper's scene), each helper holding at most one
+    job at a time, so that whoever is free takes the next one. The helpers start once the jobs left, at the
+    pace of this process's last job, would take more than ``cfg.helper_min_work_s`` (a helper's start-up,
+    ~0.5-1 s, costs more than it saves on a short exploration); this process keeps working while they
+    start. Each pose has its own seed, so who ran it does not matter. Returns the number of processes."""
+    pool, inflight = None, set()
+    n_helpers = max(0, cfg.n_workers - 1)
+    nxt = done = 0
 
-    from .errors import LearningError
-
-    ctx = mp.get_context("spawn")
-    counter = ctx.Value("i", 0)
-    results = ctx.Queue()
-    procs: list = []
-    done = 0
-
-    def take_result(kind, val):
+    def collect(futures):
         nonlocal done
-        if kind == "error":
-            raise LearningError(f"an exploration worker failed:\n{val}")
-        on_batch(val)
-        done += 1
+        for f in futures:
+            inflight.discard(f)
+            try:
+                on_batch(f.result())
+            except BrokenProcessPool as e:
+                raise LearningError(f"an exploration worker died with {done} of {len(jobs)} jobs done ({e})") from None
+            done += 1
 
     try:
         _worker_init(task.name, cfg.reject_unreachable)
         t_last = time.perf_counter()
-        while (j := _take(counter)) < len(jobs):
-            on_batch(_worker_run(jobs[j]))
-            done += 1
-            # the work left at the pace of the last job (jobs differ: free-space poses are cheap, and the hang
-            # demonstration reaches its passage only at the end)
-            t_now = time.perf_counter()
-            last_s, t_last = t_now - t_last, t_now
-            if not procs and cfg.n_workers > 1 and last_s * (len(jobs) - done) > cfg.helper_min_work_s:
-                procs = [ctx.Process(target=_child_loop, args=(task.name, cfg.reject_unreachable, jobs, counter, results),
-                                     daemon=True) for _ in range(cfg.n_workers - 1)]
-                for p in procs:
-                    p.start()
-            while procs:  # collect what the helpers finished meanwhile
-                try:
-                    take_result(*results.get_nowait())
-                except Empty:
-                    break
         while done < len(jobs):
-            try:
-                item = results.get(timeout=1.0)
-            except Empty:
-                if not any(p.is_alive() for p in procs):
-                    raise LearningError(f"exploration workers exited with {done} of {len(jobs)} jobs done "
-                                        f"(exit codes {[p.exitcode for p in procs]})") from None
-                continue
-            take_result(*item)
+            while pool is not None and len(inflight) < n_helpers and nxt < len(jobs):
+                inflight.add(pool.submit(_worker_run, jobs[nxt]))
+                nxt += 1
+            if nxt < len(jobs):
+                on_batch(_worker_run(jobs[nxt]))
+                nxt += 1
+                done += 1
+                # the work left at the pace of the last job (jobs differ: free-space poses are cheap, and the
+                # hang demonstration reaches its passage only at the end)
+                t_now = time.perf_counter()
+                last_s, t_last = t_now - t_last, t_now
+                if pool is None and n_helpers and last_s * (len(jobs) - done) > cfg.helper_min_work_s:
+                    pool = ProcessPoolExecutor(n_helpers, mp_context=mp.get_context("spawn"),
+                                               initializer=_worker_init, initargs=(task.name, cfg.reject_unreachable))
+                collect([f for f in list(inflight) if f.done()])
+            else:
+                collect(wait(inflight, return_when=FIRST_COMPLETED).done)
     finally:
         _worker_close()
-        for p in procs:
-            p.join(timeout=5.0)
-            if p.is_alive():
-                p.terminate()
-    return 1 + len(procs)
-
-
-def _scales(task, cfg: ExplorationConfig) -> tuple[float, float, float]:
-    """(object radius, translation cube half-width, line-check resolution = half the tightest clearance), m."""
-    radius = object_radius(task)
-    return radius, cfg.translation_scale * radius, task.tightest_clearance_m / 2
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    return 1 + (0 if pool is None else n_helpers)
 
 
 def explore(task, T_ref_demo: np.ndarray, pose_tsr: TSR, cfg: ExplorationConfig = ExplorationConfig(),
             seed: int = 0, progress=None) -> ExplorationResult:
     """Explore around each demonstrated pose (N, 4, 4) in the reference frame; ``progress(done, total)``."""
     t0 = time.perf_counter()
-    radius, half_m, res = _scales(task, cfg)
+    sc = exploration_scales(task, cfg)
     n = len(T_ref_demo)
     chunks = [list(range(k, min(n, k + 5))) for k in range(0, n, 5)]
-    jobs = [(c, [T_ref_demo[i] for i in c], pose_tsr.to_dict(), cfg, half_m, radius, res, seed) for c in chunks]
+    jobs = [(c, [T_ref_demo[i] for i in c], pose_tsr.to_dict(), cfg, sc, seed) for c in chunks]
     results: dict[int, PoseExploration] = {}
 
     def on_batch(batch):
@@ -472,34 +439,3 @@ def explore(task, T_ref_demo: np.ndarray, pose_tsr: TSR, cfg: ExplorationConfig 
     return ExplorationResult(poses=poses, ratios=np.array([p.ratio for p in poses]),
                              n_checks=sum(p.n_checks for p in poses), wall_time_s=time.perf_counter() - t0,
                              n_processes=n_proc)
-
-
-def explore_logged(task, T_ref_demo: np.ndarray, indices, pose_tsr: TSR,
-                   cfg: ExplorationConfig = ExplorationConfig(), seed: int = 0, repeats: int = 3) -> dict:
-    """Benchmark helper: explore the demonstrated poses ``indices`` in this process (as :func:`explore`
-    does, same seeds), logging every PyBullet query, then replay the log bare on the same scene; both
-    ``repeats`` times, alternating, keeping the fastest of each (the same seeds give the same queries).
-
-    Returns ``{"explore_s", "replay_s", "n_queries", "overhead_ratio"}``: the exploration's own time
-    (scene building excluded) against the raw cost of exactly its checks, measured side by side."""
-    import pybullet as pb
-
-    from tasks import build_scene
-
-    radius, half_m, res = _scales(task, cfg)
-    client = pb.connect(pb.DIRECT)
-    t_explore, t_replay = [], []
-    try:
-        scene = build_scene(task, client)
-        log: list = []
-        for r in range(max(1, repeats)):
-            t0 = time.perf_counter()
-            for i in indices:
-                _explore_pose(scene, task.T_world_ref, T_ref_demo[i], pose_tsr, cfg, half_m, radius, res,
-                              np.random.default_rng([seed, int(i)]), log=log if r == 0 else None)
-            t_explore.append(time.perf_counter() - t0)
-            t_replay.append(replay_queries(scene, log))
-    finally:
-        pb.disconnect(client)
-    return {"explore_s": min(t_explore), "replay_s": min(t_replay), "n_queries": len(log),
-            "overhead_ratio": min(t_explore) / min(t_replay)}

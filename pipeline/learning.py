@@ -40,25 +40,33 @@ class LearnConfig:
 
 @dataclass(frozen=True)
 class LearnedConstraints:
-    """What the planner needs. ``guiding[i]`` is ``((start, end), TSR in the reference frame or None)``."""
+    """What the planner needs, each field in the frame its name gives.
+
+    ``pose_constraint_world`` is the object's orientation constraint in the world frame (Section 4.1: the
+    orientations the demonstration held, measured against gravity). ``guiding_ref[i]`` is
+    ``((start, end), TSR or None)`` for segment i, its TSR in the reference object's frame (Section 4.4;
+    None: a free segment); place it in the world with ``tsr.in_frame(T_world_ref)``. ``T_ref_obj`` holds
+    the demonstrated object poses in the reference frame (N, 4, 4), ``ratios`` the feasible-sample ratio of
+    each (Section 4.2), ``smoothed`` and ``staircase`` the segmentation's fits (Section 4.3)."""
 
     task: str
-    pose_constraint: TSR
+    pose_constraint_world: TSR
     segments: tuple
     ratios: np.ndarray
     smoothed: np.ndarray
     staircase: np.ndarray
-    guiding: tuple
+    guiding_ref: tuple
     times_s: np.ndarray
     timings_s: dict
     T_ref_obj: np.ndarray  # the demonstrated poses used (N, 4, 4)
     meta: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        return {"task": self.task, "pose_constraint": tsr_to_dict(self.pose_constraint),
+        return {"task": self.task, "pose_constraint_world": tsr_to_dict(self.pose_constraint_world),
                 "segments": [list(s) for s in self.segments], "ratios": self.ratios.tolist(),
                 "smoothed": self.smoothed.tolist(), "staircase": self.staircase.tolist(),
-                "guiding": [{"segment": list(s), "tsr": None if t is None else tsr_to_dict(t)} for s, t in self.guiding],
+                "guiding_ref": [{"segment": list(s), "tsr": None if t is None else tsr_to_dict(t)}
+                                for s, t in self.guiding_ref],
                 "times_s": self.times_s.tolist(), "timings_s": self.timings_s,
                 "demonstrated_poses": [T.tolist() for T in self.T_ref_obj], "meta": self.meta}
 
@@ -67,12 +75,15 @@ class LearnedConstraints:
 
 
 def load_learned(path) -> LearnedConstraints:
+    """A ``learned.json`` as :meth:`LearnedConstraints.save` writes it (files written before the fields
+    named their frames, with the keys ``pose_constraint`` and ``guiding``, are read too)."""
     d = json.loads(Path(path).read_text())
     return LearnedConstraints(
-        task=d["task"], pose_constraint=tsr_from_dict(d["pose_constraint"]),
+        task=d["task"], pose_constraint_world=tsr_from_dict(d.get("pose_constraint_world", d.get("pose_constraint"))),
         segments=tuple(tuple(s) for s in d["segments"]), ratios=np.array(d["ratios"]),
         smoothed=np.array(d["smoothed"]), staircase=np.array(d["staircase"]),
-        guiding=tuple((tuple(g["segment"]), None if g["tsr"] is None else tsr_from_dict(g["tsr"])) for g in d["guiding"]),
+        guiding_ref=tuple((tuple(g["segment"]), None if g["tsr"] is None else tsr_from_dict(g["tsr"]))
+                          for g in d.get("guiding_ref", d.get("guiding"))),
         times_s=np.array(d["times_s"]), timings_s=d["timings_s"], T_ref_obj=np.array(d["demonstrated_poses"]),
         meta=d.get("meta", {}))
 
@@ -119,6 +130,6 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
     meta = {"seed_exploration": seed, "n_checks": ex.n_checks,
             "exploration_wall_s": ex.wall_time_s, "exploration_processes": ex.n_processes, "k": seg.k, "source": demo.source,
             "config": json.loads(json.dumps(asdict(cfg), default=float))}
-    return LearnedConstraints(task=task.name, pose_constraint=pose, segments=seg.segments, ratios=ex.ratios,
-                              smoothed=seg.smoothed, staircase=seg.staircase, guiding=tuple(guiding),
+    return LearnedConstraints(task=task.name, pose_constraint_world=pose, segments=seg.segments, ratios=ex.ratios,
+                              smoothed=seg.smoothed, staircase=seg.staircase, guiding_ref=tuple(guiding),
                               times_s=demo.times_s, timings_s=timings, T_ref_obj=demo.T_ref_obj, meta=meta)

@@ -39,7 +39,7 @@ def plot_ratio(L, path, passage_time_s: float | None = None) -> None:
         ax.axvline(t[s], color="tab:red", lw=1, ls="--")
     if passage_time_s is not None:
         ax.axvline(passage_time_s, color="k", lw=1, ls=":", label="true passage time")
-    for (s, e), tsr in L.guiding:
+    for (s, e), tsr in L.guiding_ref:
         ax.text((t[s] + t[min(e, len(t) - 1)]) / 2, 1.04, "free" if tsr is None else "TSR", ha="center", fontsize=8)
     ax.set_ylim(-0.05, 1.12)
     ax.set_xlabel("time on the demonstration's clock (s)")
@@ -54,7 +54,7 @@ def plot_tsrs(L, path) -> None:
     """The demonstrated path's coordinates in each guiding TSR's frame, with that TSR's position bounds
     shaded over its segment (like the paper's Fig. 5 b-c)."""
     plt = _fig()
-    bounded = [(seg, tsr) for seg, tsr in L.guiding if tsr is not None]
+    bounded = [(seg, tsr) for seg, tsr in L.guiding_ref if tsr is not None]
     fig, axes = plt.subplots(3, 1, figsize=(9, 6.5), sharex=True)
     t = L.times_s
     for k, ax in enumerate(axes):

@@ -36,7 +36,7 @@ def tsr_reachability(task, learned, rng: np.random.Generator, n_samples: int = 4
             return False
 
         out = []
-        for (s, e), tsr in learned.guiding:
+        for (s, e), tsr in learned.guiding_ref:
             if tsr is None:
                 out.append(None)
                 continue

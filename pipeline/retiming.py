@@ -15,14 +15,30 @@ ruckig) within limits, and the path validation re-run on the samples.
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
+import toppra as ta
+import toppra.algorithm as algo
+import toppra.constraint as constraint
+from ruckig import InputParameter, Result, Ruckig, Synchronization
+from ruckig import Trajectory as RTraj
 
 from .errors import RetimingError
 
-__all__ = ["RetimeConfig", "Trajectory", "retime", "check_trajectory", "LimitReport"]
+__all__ = ["Retimer", "RetimeConfig", "Trajectory", "retime", "check_trajectory", "LimitReport"]
+
+
+class Retimer(StrEnum):
+    """The time parametrizations; a ``StrEnum`` (members print as, and compare equal to, their values).
+    ``TOPPRA_REST_TO_REST`` is toppra's fallback, never asked for: each edge timed from rest to rest."""
+
+    TOPPRA = "toppra"
+    RUCKIG = "ruckig"
+    TOPPRA_REST_TO_REST = "toppra-rest-to-rest"
 
 log = logging.getLogger(__name__)
 
@@ -33,7 +49,7 @@ class RetimeConfig:
     ``jerk_rad_s3`` per joint (scalars for every joint). ``densify_rad``: linear spacing of the path before
     the toppra spline. ``sample_hz``: the check's and the execution's sampling rate."""
 
-    retimer: str = "toppra"
+    retimer: Retimer = Retimer.TOPPRA
     velocity_scale: float = 0.5
     accel_rad_s2: float = 1.5
     jerk_rad_s3: float = 15.0
@@ -45,17 +61,22 @@ class RetimeConfig:
 
 @dataclass(frozen=True)
 class Trajectory:
-    """Samples at ``sample_hz``: times (N,), positions/velocities/accelerations (N, dof)."""
+    """Samples at ``sample_hz``: times (N,), positions/velocities/accelerations (N, dof), the limits
+    (dof,), the limit ratios measured on the samples (:func:`check_trajectory`), and the attempts the
+    retimer made (each a dict with ``ok`` and ``reason``). ``meta``: the retimer's own details."""
 
     t: np.ndarray
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
-    retimer: str
+    retimer: Retimer | str
     v_max: np.ndarray
     a_max: np.ndarray
     j_max: np.ndarray | None = None
     meta: dict = field(default_factory=dict)
+    sample_hz: float = 1000.0
+    limit_ratios: dict | None = None
+    attempts: tuple = ()
 
     @property
     def duration_s(self) -> float:
@@ -63,7 +84,7 @@ class Trajectory:
 
     def at(self, time_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Linearly interpolated (q, qd) at a time (clamped to the trajectory)."""
-        k = np.clip(time_s * self.meta.get("sample_hz", 1000.0), 0, len(self.t) - 1)
+        k = np.clip(time_s * self.sample_hz, 0, len(self.t) - 1)
         i = int(np.floor(k))
         j = min(i + 1, len(self.t) - 1)
         f = k - i
@@ -104,10 +125,6 @@ def _merge_collinear(path: np.ndarray, tol: float = 1e-7) -> np.ndarray:
 
 
 def _toppra(path: np.ndarray, v: np.ndarray, a: np.ndarray, cfg: RetimeConfig, spacing: float):
-    import toppra as ta
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
-
     ta.setup_logging("WARNING")
     P = _densify(path, spacing)
     s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))]
@@ -131,9 +148,6 @@ def _toppra(path: np.ndarray, v: np.ndarray, a: np.ndarray, cfg: RetimeConfig, s
 
 
 def _ruckig(path: np.ndarray, v: np.ndarray, a: np.ndarray, j: np.ndarray, cfg: RetimeConfig):
-    from ruckig import InputParameter, Result, Ruckig, Synchronization
-    from ruckig import Trajectory as RTraj
-
     dof = path.shape[1]
     otg = Ruckig(dof)
     ts, qs, qds, qdds = [], [], [], []
@@ -190,11 +204,59 @@ def check_trajectory(tr: Trajectory, lower: np.ndarray, upper: np.ndarray, conti
     return LimitReport(not bad, r, "" if not bad else f"limits exceeded: {', '.join(bad)} (ratios {r})")
 
 
+def _fit_toppra(path: np.ndarray, v, a, cfg: RetimeConfig, spacing: float, meta: dict) -> Trajectory:
+    """toppra enforces the limits at its gridpoints; between them the sampled trajectory can exceed them a
+    little: the limits given to toppra are tightened by the measured excess until the samples fit."""
+    dof = path.shape[1]
+    va, aa = v * 0.99, a * 0.98
+    for _ in range(5):
+        t, q, qd, qdd = _toppra(path, va, aa, cfg, spacing)
+        tr = Trajectory(t, q, qd, qdd, Retimer.TOPPRA, v, a, None, {**meta, "densify_rad": spacing}, cfg.sample_hz)
+        ratios = check_trajectory(tr, np.full(dof, -np.inf), np.full(dof, np.inf), np.ones(dof, bool)).max_ratio
+        if ratios["velocity"] <= 1 and ratios["acceleration"] <= 1:
+            break
+        va = va / max(1.0, ratios["velocity"] * 1.02)
+        aa = aa / max(1.0, ratios["acceleration"] * 1.02)
+    return tr
+
+
+def _retime_toppra(path: np.ndarray, v, a, cfg: RetimeConfig, validate, meta: dict, attempts: list) -> Trajectory:
+    """toppra's spline, densified until ``validate`` passes on its samples; failing that, each edge timed
+    rest to rest (the validated lines exactly)."""
+    dof = path.shape[1]
+    spacing = cfg.densify_rad
+    for _ in range(cfg.max_refinements + 1):
+        tr = _fit_toppra(path, v, a, cfg, spacing, meta)
+        ok, why = (True, "") if validate is None else validate(tr.q)
+        attempts.append({"densify_rad": spacing, "ok": ok, "reason": why})
+        if ok:
+            return tr
+        log.info("toppra spline left the validated corridor (%s); densifying to %.4f rad", why, spacing / 4)
+        spacing /= 4
+    log.warning("toppra's spline kept leaving the corridor; timing each edge rest-to-rest instead")
+    t, q, qd, qdd = _ruckig(_merge_collinear(path), v, a, np.full(dof, 1e3 * cfg.jerk_rad_s3), cfg)
+    tr = Trajectory(t, q, qd, qdd, Retimer.TOPPRA_REST_TO_REST, v, a, None, {**meta, "fallback": True}, cfg.sample_hz)
+    return _validated(tr, validate, attempts)
+
+
+def _validated(tr: Trajectory, validate, attempts: list) -> Trajectory:
+    if validate is not None:
+        ok, why = validate(tr.q)
+        attempts.append({"ok": ok, "reason": why})
+        if not ok:
+            raise RetimingError(f"the retimed trajectory leaves the validated path: {why}")
+    return tr
+
+
 def retime(path: np.ndarray, velocity_limits: np.ndarray, cfg: RetimeConfig = RetimeConfig(), validate=None,
            lower=None, upper=None, continuous=None) -> Trajectory:
     """Time-parametrize a joint path (N, dof). ``validate(q_samples) -> (ok, reason)`` re-checks the
     geometry on the samples (e.g. :func:`validate_path` on every 10th sample); toppra's spline is refined,
     and finally replaced by rest-to-rest pieces, until it passes. Raises :class:`RetimingError`."""
+    try:
+        retimer = Retimer(cfg.retimer)
+    except ValueError:
+        raise ValueError(f"unknown retimer {cfg.retimer!r} (toppra or ruckig)") from None
     path = _dedupe(np.asarray(path, dtype=float))
     if len(path) < 2:
         raise RetimingError("the path has fewer than two distinct configurations")
@@ -202,49 +264,19 @@ def retime(path: np.ndarray, velocity_limits: np.ndarray, cfg: RetimeConfig = Re
     v = np.broadcast_to(np.asarray(velocity_limits, dtype=float) * cfg.velocity_scale, (dof,)).copy()
     a = np.full(dof, cfg.accel_rad_s2)
     j = np.full(dof, cfg.jerk_rad_s3)
-    meta = {"sample_hz": cfg.sample_hz, "n_waypoints": len(path)}
-    attempts = []
-    if cfg.retimer == "toppra":
-        spacing = cfg.densify_rad
-        for k in range(cfg.max_refinements + 1):
-            # toppra enforces the limits at its gridpoints; between them the sampled trajectory can exceed
-            # them a little: tighten the limits given to toppra by the measured excess until it fits
-            va, aa = v * 0.99, a * 0.98
-            for _ in range(5):
-                t, q, qd, qdd = _toppra(path, va, aa, cfg, spacing)
-                tr = Trajectory(t, q, qd, qdd, "toppra", v, a, None, {**meta, "densify_rad": spacing})
-                ratios = check_trajectory(tr, np.full(dof, -np.inf), np.full(dof, np.inf), np.ones(dof, bool)).max_ratio
-                if ratios["velocity"] <= 1 and ratios["acceleration"] <= 1:
-                    break
-                va = va / max(1.0, ratios["velocity"] * 1.02)
-                aa = aa / max(1.0, ratios["acceleration"] * 1.02)
-            ok, why = (True, "") if validate is None else validate(tr.q)
-            attempts.append({"densify_rad": spacing, "ok": ok, "reason": why})
-            if ok:
-                return _final(tr, lower, upper, continuous, attempts)
-            log.info("toppra spline left the validated corridor (%s); densifying to %.4f rad", why, spacing / 4)
-            spacing /= 4
-        log.warning("toppra's spline kept leaving the corridor; timing each edge rest-to-rest instead")
-        t, q, qd, qdd = _ruckig(_merge_collinear(path), v, a, np.full(dof, 1e3 * cfg.jerk_rad_s3), cfg)
-        tr = Trajectory(t, q, qd, qdd, "toppra-rest-to-rest", v, a, None, {**meta, "fallback": True})
-    elif cfg.retimer == "ruckig":
+    meta = {"n_waypoints": len(path)}
+    attempts: list = []
+    if retimer is Retimer.TOPPRA:
+        tr = _retime_toppra(path, v, a, cfg, validate, meta, attempts)
+    elif retimer is Retimer.RUCKIG:
         t, q, qd, qdd = _ruckig(_merge_collinear(path), v, a, j, cfg)
-        tr = Trajectory(t, q, qd, qdd, "ruckig", v, a, j, meta)
+        tr = _validated(Trajectory(t, q, qd, qdd, Retimer.RUCKIG, v, a, j, meta, cfg.sample_hz), validate, attempts)
     else:
-        raise ValueError(f"unknown retimer {cfg.retimer!r} (toppra or ruckig)")
-    if validate is not None:
-        ok, why = validate(tr.q)
-        attempts.append({"ok": ok, "reason": why})
-        if not ok:
-            raise RetimingError(f"the retimed trajectory leaves the validated path: {why}")
-    return _final(tr, lower, upper, continuous, attempts)
-
-
-def _final(tr: Trajectory, lower, upper, continuous, attempts) -> Trajectory:
+        raise ValueError(f"{retimer} is a fallback, not a retimer to ask for (toppra or ruckig)")
+    ratios = None
     if lower is not None:
         rep = check_trajectory(tr, lower, upper, continuous)
         if not rep.ok:
             raise RetimingError(f"{tr.retimer}: {rep.reason}")
-        tr.meta["limit_ratios"] = rep.max_ratio
-    tr.meta["attempts"] = attempts
-    return tr
+        ratios = rep.max_ratio
+    return dataclasses.replace(tr, limit_ratios=ratios, attempts=tuple(attempts))

@@ -10,7 +10,7 @@ import ast
 import hashlib
 from pathlib import Path
 
-__all__ = ["PACKAGES", "import_closure", "content_hash"]
+__all__ = ["PACKAGES", "import_graph", "import_closure", "content_hash"]
 
 #: The project's own packages; imports of anything else are not followed.
 PACKAGES = ("mocap_io", "robots", "tasks", "pipeline")
@@ -54,6 +54,22 @@ def _imports(root: Path, name: str, f: Path) -> set[str]:
             if _module_file(root, prefix) is not None:
                 mods.add(prefix)
     return mods
+
+
+def module_names(root: Path) -> list[str]:
+    """Every module of the project's packages under ``root``, as dotted names."""
+    out = []
+    for pkg in PACKAGES:
+        for f in sorted((Path(root) / pkg).rglob("*.py")):
+            parts = f.relative_to(root).with_suffix("").parts
+            out.append(".".join(parts[:-1] if parts[-1] == "__init__" else parts))
+    return out
+
+
+def import_graph(root: Path) -> dict[str, set[str]]:
+    """Module -> the project modules it imports (at the top or inside functions), for every module."""
+    root = Path(root)
+    return {m: _imports(root, m, _module_file(root, m)) - {m} for m in module_names(root)}
 
 
 def import_closure(entries: tuple[str, ...], root: Path) -> list[Path]:

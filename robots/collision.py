@@ -22,6 +22,7 @@ import numpy as np
 import pybullet as pb
 
 from mocap_io.transforms import pq_from_pose
+from pipeline.paths import user_cache_dir
 from .pr2 import PR2, R_ARM_JOINTS, R_GRIPPER_LINKS, pr2_urdf_path
 
 __all__ = ["CollisionChecker", "Contact", "PyBulletArmChecker", "self_collision_pairs", "DELIBERATE_DISABLED"]
@@ -86,7 +87,7 @@ def self_collision_pairs(robot: PR2, n_samples: int = 3000, seed: int = 0, recom
     is the package data file when its URDF hash matches, else ``$XDG_CACHE_HOME/lfd_pr2/``.
     """
     key = {"urdf_sha256_16": _urdf_hash(), "n_samples": n_samples, "seed": seed}
-    user = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "lfd_pr2" / "pr2_self_collision_pairs.json"
+    user = user_cache_dir("pr2_self_collision_pairs.json")
     if not recompute:
         for f in (_DATA, user):
             try:
@@ -173,7 +174,7 @@ class PyBulletArmChecker:
         self.names = dict(names or {})  # body id -> name, for contact reports
         self.n_checks = 0
         c, body = self.client, robot.body
-        self._arm = set(_arm_links(robot))
+        self.arm_links = set(_arm_links(robot))
         self._links = _collision_links(robot)
         pairs = pairs or self_collision_pairs(robot)
         idx = robot.link_index
@@ -184,7 +185,7 @@ class PyBulletArmChecker:
                 if tuple(sorted((a, b))) not in keep:
                     pb.setCollisionFilterPair(body, body, a, b, 0, physicsClientId=c)
         # robot vs env: static robot links never change status -> skip them
-        static = [j for j in self._links if j not in self._arm]
+        static = [j for j in self._links if j not in self.arm_links]
         for e in self.env_bodies:
             for j in static:
                 pb.setCollisionFilterPair(body, e, j, -1, 0, physicsClientId=c)
@@ -257,7 +258,7 @@ class PyBulletArmChecker:
         pass a small cap. ``set_q=False`` when the configuration is already set."""
         if set_q:
             self.set_configuration(q)
-        c, body, arm = self.client, self.robot.body, self._arm
+        c, body, arm = self.client, self.robot.body, self.arm_links
         d_obj = np.inf if object_max_m is None or self.attached is None else float(object_max_m)
         d_arm = np.inf if arm_max_m is None else float(arm_max_m)
         for e in self.env_bodies:

@@ -16,7 +16,9 @@ import numpy as np
 import pybullet as pb
 
 from mocap_io.transforms import inv_pose, pq_from_pose
-from ._quiet import c_stdout_silenced
+from pipeline._quiet import c_stdout_silenced
+from pipeline.errors import IKError, ModelError
+from pipeline.paths import user_cache_dir
 from .kinematics import IKConfig, IKResult, KinematicChain, chain_from_urdf
 
 __all__ = ["PR2", "PR2ArmModel", "R_ARM_JOINTS", "L_ARM_PARKED", "R_ARM_SIDE", "pr2_urdf_path", "pr2_share_dir", "IKError"]
@@ -41,23 +43,19 @@ TOOL_LINK = "r_gripper_tool_frame"
 TORSO_JOINT = "torso_lift_joint"
 
 
-class IKError(RuntimeError):
-    """IK found no solution; the message says how far the best attempt was."""
-
-
 @lru_cache(maxsize=1)
 def _pr2_paths() -> tuple[Path, Path]:
     try:
         dist = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError:
-        raise RuntimeError("the PR2 model comes from the 'example-robot-data' package: pip install example-robot-data") from None
+        raise ModelError("the PR2 model comes from the 'example-robot-data' package: pip install example-robot-data") from None
     for f in dist.files or []:
         s = str(f).replace("\\", "/")
         if s.endswith("robots/pr2_description/urdf/pr2.urdf"):
             urdf = Path(dist.locate_file(f)).resolve()
             share = urdf.parents[4]  # .../share/example-robot-data/robots/pr2_description/urdf/pr2.urdf
             return urdf, share
-    raise RuntimeError("example-robot-data is installed but has no robots/pr2_description/urdf/pr2.urdf")
+    raise ModelError("example-robot-data is installed but has no robots/pr2_description/urdf/pr2.urdf")
 
 
 def pr2_urdf_path() -> Path:
@@ -91,7 +89,6 @@ def pr2_render_urdf() -> Path:
     """A URDF for rendering: the installed one with its STL meshes replaced by normal-fixed copies in the
     user cache (``$XDG_CACHE_HOME/lfd_pr2/pr2_render``). Geometry is identical; made once."""
     import hashlib
-    import os
     import re
 
     from mocap_io.atomic import atomic_write_text
@@ -99,7 +96,7 @@ def pr2_render_urdf() -> Path:
     src = pr2_urdf_path()
     text = src.read_text()
     tag = hashlib.sha256(text.encode()).hexdigest()[:12]
-    root = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "lfd_pr2" / f"pr2_render_{tag}"
+    root = user_cache_dir(f"pr2_render_{tag}")
     out = root / "pr2_render.urdf"
     if out.exists():
         return out

@@ -1,84 +1,10 @@
 #!/usr/bin/env python3
-"""Learn a task's pose constraint and guiding TSRs from its demonstration (Li & Berenson 2016, Sec. 4).
+"""Learn a task's pose constraint and guiding TSRs from its demonstration (``lfd-learn``).
 
-Writes DIR/learned.json, DIR/ratio.png (feasible-sample ratio, TVD, staircase, segments) and DIR/tsr.png
-(the guiding TSRs' position bounds with the demonstrated path)."""
-import argparse
-import json
+The code is in ``pipeline.cli.learn``; ``--help`` lists the options."""
 import sys
-import time
-from dataclasses import replace
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-
-def main() -> int:
-    from tasks import TASK_NAMES
-
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("task", choices=TASK_NAMES, metavar="TASK", help=f"one of: {', '.join(TASK_NAMES)}")
-    ap.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    ap.add_argument("--demo", type=Path, default=None, metavar="FILE.csv", help="a mocap export (default: the task's demo)")
-    ap.add_argument("--moving-body", default=None, help="rigid body name of the moving object in --demo")
-    ap.add_argument("--reference-body", default=None, help="rigid body name of the reference object in --demo")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--workers", type=int, default=2, help="exploration worker processes (default 2)")
-    a = ap.parse_args()
-    if a.workers < 1:
-        ap.error("--workers must be at least 1")
-
-    import numpy as np
-
-    from mocap_io import MocapFormatError
-    from pipeline.demonstration import load_demonstration
-    from pipeline.errors import PipelineError
-    from pipeline.learning import LearnConfig, learn
-    from pipeline.plots import plot_ratio, plot_tsrs
-    from pipeline.reachability import tsr_reachability
-    from tasks import demo_truth_path, get_task
-
-    task = get_task(a.task)
-    # a transfer variant learns from its paper task's demonstration, in that task's scene (Section 5.3); the
-    # constraints are in the reference frame and the planner places them through the variant's frame
-    learn_task = get_task(task.demo_task) if (a.demo is None and task.transfer_of) else task
-    if learn_task is not task:
-        print(f"{a.task} is a transfer variant: learning from {learn_task.name}'s demonstration and scene")
-    t0 = time.time()
-    try:
-        demo = load_demonstration(task, a.demo, a.moving_body, a.reference_body)
-        print(f"demonstration: {len(demo)} poses, {demo.times_s[0]:.2f}-{demo.times_s[-1]:.2f} s of {demo.source}")
-        cfg = LearnConfig()
-        cfg = replace(cfg, exploration=replace(cfg.exploration, n_workers=a.workers))
-
-        def bar(done, total):
-            n = int(30 * done / total)
-            print(f"\rexploring [{'#' * n}{'.' * (30 - n)}] {done}/{total} poses", end="", flush=True)
-
-        L = learn(learn_task, demo, cfg, np.random.default_rng(a.seed), progress=bar)
-        print()
-        reach = tsr_reachability(task, L, np.random.default_rng(a.seed + 1))
-        L.meta["tsr_reachable_fraction"] = reach
-    except (MocapFormatError, PipelineError, KeyError) as e:
-        print(f"\nerror: {e}", file=sys.stderr)
-        return 2
-    a.out.mkdir(parents=True, exist_ok=True)
-    L.save(a.out / "learned.json")
-    passage = None
-    if a.demo is None and demo_truth_path(learn_task.name).exists():
-        passage = json.loads(demo_truth_path(learn_task.name).read_text())["passage_time_s"]
-    plot_ratio(L, a.out / "ratio.png", passage)
-    plot_tsrs(L, a.out / "tsr.png")
-    segs = ", ".join(f"[{L.times_s[s]:.2f}, {L.times_s[min(e, len(L.times_s) - 1)]:.2f}] s "
-                     f"{'free' if tsr is None else 'TSR'}" for (s, e), tsr in L.guiding)
-    print(f"{a.task}: {len(L.segments)} segments: {segs}")
-    print("reachable fraction of each guiding TSR (IK with the grasp): " +
-          ", ".join("free" if r is None else f"{r:.0%}" for r in L.meta["tsr_reachable_fraction"]))
-    print(f"learning {L.timings_s['total']:.1f} s ({', '.join(f'{k} {v:.1f}' for k, v in L.timings_s.items() if k != 'total')}), "
-          f"{L.meta['n_checks']} collision checks; wrote {a.out}/learned.json, ratio.png, tsr.png "
-          f"({time.time() - t0:.1f} s wall)")
-    return 0
-
+from pipeline.cli.learn import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -7,7 +7,6 @@ margin is set to 0 so the hulls are exact (PyBullet's default adds 1 mm outward,
 from __future__ import annotations
 
 import hashlib
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,6 +16,7 @@ from scipy.spatial import ConvexHull
 
 from mocap_io.atomic import atomic_write_text
 from mocap_io.transforms import pq_from_pose
+from pipeline.paths import user_cache_dir
 
 __all__ = ["regular_polygon", "polygon_with_apothem", "clip_halfplane", "pieces_around_hole", "prism", "box",
            "Body", "write_obj", "create_body", "polygon_area"]
@@ -132,7 +132,7 @@ def write_obj(body: Body, path: Path) -> Path:
 
 
 def _geometry_dir() -> Path:
-    d = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "lfd_pr2" / "geometry"
+    d = user_cache_dir("geometry")
     d.mkdir(parents=True, exist_ok=True)
     return d
 

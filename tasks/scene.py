@@ -12,7 +12,7 @@ from .catalog import CUP, HUB, NUT, SHELF, WHEEL
 from .geometry import Body, box, create_body
 from .task import Task
 
-__all__ = ["Scene", "build_scene", "moving_body_geometry", "reference_body_geometry"]
+__all__ = ["Scene", "build_scene", "moving_body_geometry", "reference_body_geometry", "object_radius"]
 
 log = logging.getLogger(__name__)
 
@@ -25,6 +25,12 @@ def moving_body_geometry(task: Task) -> Body:
     if task.moving == "cup":
         return CUP.body()
     raise ValueError(f"task {task.name}: unknown moving object {task.moving!r}")
+
+
+def object_radius(task: Task) -> float:
+    """The largest distance of any point of the moving object from its origin (m)."""
+    pts = np.concatenate(moving_body_geometry(task).pieces)
+    return float(np.max(np.linalg.norm(pts, axis=1)))
 
 
 def reference_body_geometry(task: Task) -> Body:

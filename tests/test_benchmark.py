@@ -28,8 +28,8 @@ def _keys(df):
 
 
 def test_tiny_benchmark_on_a_local_cluster(tmp_path):
-    from pipeline.benchmark import BenchmarkConfig, run_benchmark
-    from pipeline.bench_report import write_reports
+    from pipeline.benchmarks.paper import BenchmarkConfig, run_benchmark
+    from pipeline.benchmarks.report import write_reports
 
     cfg = BenchmarkConfig(tasks=("retrieve_cup",), methods=("cbirrt-guiding-pose", "cbirrt"), trials=2,
                           timeout_s=30.0, learned_dir=str(LEARNED))

@@ -2,7 +2,7 @@
 import shutil
 from pathlib import Path
 
-from pipeline.run import _code_hash
+from pipeline.cache import code_hash as _code_hash
 from pipeline.sources import import_closure
 
 ROOT = Path(__file__).resolve().parents[1]

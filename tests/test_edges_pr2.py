@@ -10,7 +10,7 @@ def nut_problem():
     import pybullet as pb
 
     from pipeline.learning import load_learned
-    from pipeline.planning import problem_for_task
+    from pipeline.plan_stage import problem_for_task
     from pathlib import Path
     from tasks import build_scene, get_task
 

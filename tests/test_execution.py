@@ -58,7 +58,7 @@ def test_toppra_spline_is_refined_until_it_stays_in_the_corridor():
     tr = retime(P, V, RetimeConfig(densify_rad=0.2), validate=corridor)
     assert calls and calls[-1] < 2e-3
     assert on_polyline(P, tr.q).max() < 2e-3
-    assert len(tr.meta["attempts"]) >= 1
+    assert len(tr.attempts) >= 1
 
 
 def test_limit_check_catches_a_violation():
@@ -92,7 +92,7 @@ def hold_at_goal(task, duration_s=0.3) -> Trajectory:
     t = np.arange(0, duration_s, 1e-3)
     q = np.repeat(q_goal[None], len(t), axis=0)
     z = np.zeros_like(q)
-    return Trajectory(t, q, z, z, "hold", np.ones(7), np.ones(7), meta={"sample_hz": 1000.0})
+    return Trajectory(t, q, z, z, "hold", np.ones(7), np.ones(7), sample_hz=1000.0)
 
 
 def test_released_nut_stays_on_its_stud():
@@ -104,8 +104,8 @@ def test_released_nut_stays_on_its_stud():
     task = get_task("insert_nut")
     rep = execute(task, hold_at_goal(task), ExecConfig(video=False, settle_s=0.2, release_settle_s=1.0))
     m = rep.metrics
-    assert m["released"] and "rest_error_mm" in m
-    assert m["rest_error_mm"] < 5.0 and m["rest_error_deg"] < 3.0, m
+    assert m.released and m.rest_error_mm is not None
+    assert m.rest_error_mm < 5.0 and m.rest_error_deg < 3.0, m
     assert rep.success, rep.reason
 
 
@@ -188,13 +188,13 @@ def test_any_exception_in_a_stage_sets_failed_stage(tmp_path, monkeypatch):
     one-line reason, and the exception reaches the caller unchanged."""
     import pytest
 
-    import pipeline.demonstration
+    import pipeline.run
     from pipeline.run import RunConfig, run_task
 
     def broken(*args, **kwargs):
         raise RuntimeError("the reader broke\nsecond line")
 
-    monkeypatch.setattr(pipeline.demonstration, "load_demonstration", broken)
+    monkeypatch.setattr(pipeline.run, "load_demonstration", broken)
     with pytest.raises(RuntimeError, match="the reader broke"):
         run_task("remove_nut", tmp_path / "run", RunConfig(video=False), say=lambda line: None)
     rep = json.loads((tmp_path / "run" / "report.json").read_text())

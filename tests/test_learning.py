@@ -77,7 +77,7 @@ def test_learn_is_reproducible_and_independent_of_the_worker_count(nut_demo):
     b = learn(task, nut_demo, replace(FAST, exploration=two), np.random.default_rng(5))
     assert a.meta["exploration_processes"] == 1 and b.meta["exploration_processes"] == 2
     assert np.array_equal(a.ratios, b.ratios) and a.segments == b.segments
-    assert np.allclose(a.pose_constraint.Bw, b.pose_constraint.Bw, equal_nan=True)
+    assert np.allclose(a.pose_constraint_world.Bw, b.pose_constraint_world.Bw, equal_nan=True)
 
 
 def test_learn_segments_the_passage_and_round_trips_json(nut_demo, tmp_path):
@@ -87,19 +87,20 @@ def test_learn_segments_the_passage_and_round_trips_json(nut_demo, tmp_path):
     dur = L.times_s[-1] - L.times_s[0]
     bounds = [L.times_s[s] for s, _ in L.segments[1:]]
     assert min(abs(b - passage) for b in bounds) < 0.1 * dur
-    assert L.guiding[-1][1] is None  # carrying the nut away: free space
-    first = L.guiding[0][1]
+    assert L.guiding_ref[-1][1] is None  # carrying the nut away: free space
+    first = L.guiding_ref[0][1]
     assert first is not None
     # in the passage the TSR keeps the nut on the stud: ~1 mm sideways, tens of mm along
     ext = first.Bw[:3, 1] - first.Bw[:3, 0]
     assert sorted(ext)[1] < 0.004 and max(ext) > 0.03
     # the nut's yaw (turning on the stud) is free, its tilt is bounded
-    B = L.pose_constraint.Bw[3:]
+    B = L.pose_constraint_world.Bw[3:]
     assert np.isinf(B).any() and np.isfinite(B).sum() == 4
     p = L.save(tmp_path / "learned.json")
     d = json.loads(p.read_text())
-    assert set(d) >= {"pose_constraint", "segments", "ratios", "smoothed", "staircase", "guiding", "times_s", "timings_s"}
-    assert d["pose_constraint"]["Bw"][0] == [None, None] and d["guiding"][-1]["tsr"] is None
+    assert set(d) >= {"pose_constraint_world", "segments", "ratios", "smoothed", "staircase", "guiding_ref", "times_s",
+                      "timings_s"}
+    assert d["pose_constraint_world"]["Bw"][0] == [None, None] and d["guiding_ref"][-1]["tsr"] is None
     L2 = load_learned(p)
     assert L2.segments == L.segments and np.allclose(L2.ratios, L.ratios)
 
@@ -192,7 +193,8 @@ def test_batched_rvd_volumes_equal_the_scalar_boxes():
 def test_exploration_replay_logs_every_query():
     """The benchmark's raw baseline replays exactly the exploration's PyBullet queries: the logged run
     explores like explore() (same seeds, same queries)."""
-    from pipeline.exploration import ExplorationConfig, explore, explore_logged
+    from pipeline.benchmarks.learning import explore_logged
+    from pipeline.exploration import ExplorationConfig, explore
     from pipeline.tsr import TSR
 
     task = get_task("remove_nut")

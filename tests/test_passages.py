@@ -4,7 +4,7 @@ import pytest
 
 from mocap_io.transforms import translation
 from tasks import TASK_NAMES, build_scene, get_task
-from tasks.passage import PASSAGE_CHECKS, perturbation_collision_rate
+from pipeline.benchmarks.passages import PASSAGE_CHECKS, perturbation_collision_rate
 
 
 @pytest.mark.parametrize("name,max_t,max_r,rate", PASSAGE_CHECKS)

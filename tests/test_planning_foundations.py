@@ -134,7 +134,7 @@ def test_problem_for_a_real_task(client):
     """The PR2 problem: start configuration at the task's start pose, goals, constraints in the world."""
     from pipeline.demonstration import AlignConfig, load_demonstration
     from pipeline.learning import LearnConfig, learn
-    from pipeline.planning import problem_for_task
+    from pipeline.plan_stage import problem_for_task
     from pipeline.pose_constraint import RVDConfig
     from dataclasses import replace
     from tasks import build_scene, get_task
@@ -149,8 +149,8 @@ def test_problem_for_a_real_task(client):
     T = object_pose(prob, prob.q_start)
     assert np.linalg.norm(T[:3, 3] - task.T_world_start[:3, 3]) < 1e-3
     assert len(prob.q_goals) >= 1 and len(prob.constraints) == 1 and len(prob.guiding) == len(L.segments)
-    (s, e), local = next((g for g in L.guiding if g[1] is not None))
-    world = prob.guiding[[g[1] for g in L.guiding].index(local)]
+    (s, e), local = next((g for g in L.guiding_ref if g[1] is not None))
+    world = prob.guiding[[g[1] for g in L.guiding_ref].index(local)]
     for T_ref in L.T_ref_obj[s:e]:  # the same region, seen from the world
         assert np.isclose(world.distance(task.T_world_ref @ T_ref), local.distance(T_ref), atol=1e-9)
 

@@ -15,7 +15,7 @@ def test_a_goal_in_the_corner_of_its_guiding_box_is_left_through_the_margin(clie
     from pipeline.guiding import frame_coordinates
     from pipeline.learning import load_learned
     from pipeline.planning import CBiRRTConfig, object_pose
-    from pipeline.planning.runner import plan_task, problem_for_task
+    from pipeline.plan_stage import plan_task, problem_for_task
     from tasks import build_scene, get_task
 
     task = get_task("hang_tire")
@@ -28,6 +28,6 @@ def test_a_goal_in_the_corner_of_its_guiding_box_is_left_through_the_margin(clie
     room = np.minimum(x - B[:, 0], B[:, 1] - x)
     assert np.sort(room)[1] < 5e-4  # the premise: the goal is in a corner of the learned box
 
-    res, _ = plan_task(task, learned, cfg=replace(CBiRRTConfig(), timeout_s=60.0), seed=1, scene=scene)
+    res = plan_task(task, learned, cfg=replace(CBiRRTConfig(), timeout_s=60.0), seed=1, scene=scene).result
     assert res.status == "success", res.reason
     assert res.stats["validation"]["ok"]

@@ -1,13 +1,15 @@
-"""One call for every planner of the planning issue: ``plan(problem, method, cfg, rng) -> PlanResult``.
+"""One call for the planners of the paper's Table 1: ``plan(problem, method, cfg, rng) -> PlanResult``.
 
-Methods (the paper's Table 1 planners 1-4, OMPL's RRTConnect and the Section 6 race):
+Methods (:class:`Method`; the paper's planners 1-4, OMPL's RRTConnect and the Section 6 race):
 
 - ``cbirrt``: CBiRRT without learned constraints (planner 1);
 - ``cbirrt-bridge``: CBiRRT with bridge-test sampling (planner 2);
 - ``cbirrt-guiding``: the guiding constraints only (planner 3);
 - ``cbirrt-guiding-pose``: guiding and pose constraints (planner 4, the paper's method, the default);
 - ``ompl-rrtconnect``: OMPL's RRTConnect on the same checker, start and goals;
-- ``race``: ``cbirrt-guiding-pose`` and ``cbirrt`` in parallel processes, the first valid path wins.
+- ``race``: ``cbirrt-guiding-pose`` and ``cbirrt`` in parallel processes, the first valid path wins. The
+  race starts its entrants on a task, so it runs one level up, in :func:`pipeline.plan_stage.plan_task`;
+  :func:`plan` refuses it.
 
 A method that does not plan with the pose constraint is "not applicable" to a task with a hard orientation
 requirement (the cup): it may tilt the cup, as in the paper. Every path is validated independently
@@ -15,65 +17,95 @@ requirement (the cup): it may tilt the cup, as in the paper. Every path is valid
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
+from enum import StrEnum
 
 import numpy as np
 
-from .cbirrt import CBiRRTConfig, PlanResult
+from .cbirrt import CBiRRTConfig, PlanResult, PlanStatus
 from .guided import guided_cbirrt
+from .ompl_backend import ompl_rrtconnect
 from .problem import PlanningProblem
 from .validation import validate_path
 
-__all__ = ["METHODS", "DEFAULT_METHOD", "plan", "uses_pose_constraint", "is_applicable"]
+__all__ = ["Method", "METHODS", "DEFAULT_METHOD", "as_method", "plan", "not_applicable", "validated", "uses_pose_constraint",
+           "is_applicable"]
 
 log = logging.getLogger(__name__)
 
-METHODS = ("cbirrt", "cbirrt-bridge", "cbirrt-guiding", "cbirrt-guiding-pose", "ompl-rrtconnect", "race")
-DEFAULT_METHOD = "cbirrt-guiding-pose"
-_POSE = {"cbirrt-guiding-pose", "race"}
+
+class Method(StrEnum):
+    """The planners; a ``StrEnum``, so ``Method("cbirrt") is Method.CBIRRT`` and members print as values."""
+
+    CBIRRT = "cbirrt"
+    CBIRRT_BRIDGE = "cbirrt-bridge"
+    CBIRRT_GUIDING = "cbirrt-guiding"
+    CBIRRT_GUIDING_POSE = "cbirrt-guiding-pose"
+    OMPL_RRTCONNECT = "ompl-rrtconnect"
+    RACE = "race"
 
 
-def uses_pose_constraint(method: str) -> bool:
-    return method in _POSE
+METHODS = tuple(m.value for m in Method)
+DEFAULT_METHOD = Method.CBIRRT_GUIDING_POSE
+
+#: the CBiRRT variants: which learned constraints each plans with, and its sampler
+_CBIRRT_VARIANTS = {
+    Method.CBIRRT: dict(use_pose=False, use_guiding=False),
+    Method.CBIRRT_BRIDGE: dict(use_pose=False, use_guiding=False, sampler="bridge"),
+    Method.CBIRRT_GUIDING: dict(use_pose=False, use_guiding=True),
+    Method.CBIRRT_GUIDING_POSE: dict(use_pose=True, use_guiding=True),
+}
 
 
-def is_applicable(problem: PlanningProblem, method: str) -> bool:
+def as_method(method: str | Method) -> Method:
+    """``method`` as a :class:`Method`; a ValueError naming the known ones otherwise."""
+    try:
+        return Method(method)
+    except ValueError:
+        raise ValueError(f"unknown planning method {method!r}; methods: {', '.join(METHODS)}") from None
+
+
+def uses_pose_constraint(method: str | Method) -> bool:
+    return as_method(method) in (Method.CBIRRT_GUIDING_POSE, Method.RACE)
+
+
+def is_applicable(problem: PlanningProblem, method: str | Method) -> bool:
     """False for methods without the pose constraint on a task with a hard requirement (the cup)."""
     return problem.requirement is None or uses_pose_constraint(method)
 
 
-def plan(problem: PlanningProblem, method: str = DEFAULT_METHOD, cfg: CBiRRTConfig = CBiRRTConfig(),
+def not_applicable(method: Method) -> PlanResult:
+    return PlanResult(PlanStatus.NOT_APPLICABLE, None, 0.0, {}, f"{method} does not keep the pose constraint and "
+                      f"may violate the task's orientation requirement", method=method)
+
+
+def plan(problem: PlanningProblem, method: str | Method = DEFAULT_METHOD, cfg: CBiRRTConfig = CBiRRTConfig(),
          rng: np.random.Generator | None = None, validate: bool = True) -> PlanResult:
-    """Plan with ``method`` and validate the path. Status "success", "failure" (with a reason) or
-    "not_applicable". ``stats["validation"]`` holds the validation report."""
-    if method not in METHODS:
-        raise ValueError(f"unknown planning method {method!r}; methods: {', '.join(METHODS)}")
+    """Plan with ``method`` and validate the path (:func:`validated`). ``stats["validation"]`` holds the
+    validation report."""
+    method = as_method(method)
     if rng is None:
         raise ValueError("plan() needs an explicit numpy.random.Generator (rng)")
+    if method is Method.RACE:
+        raise ValueError("the race starts its entrants on a task: plan it with pipeline.plan_stage.plan_task")
     if not is_applicable(problem, method):
-        return PlanResult("not_applicable", None, 0.0, {}, f"{method} does not keep the pose constraint and may "
-                                                           f"violate the task's orientation requirement", method=method)
+        return not_applicable(method)
     if problem.requirement is not None and not problem.constraints and uses_pose_constraint(method):
         raise ValueError("the task has an orientation requirement but the problem has no pose constraint")
-    if method == "cbirrt":
-        res = guided_cbirrt(problem, rng, cfg, use_pose=False, use_guiding=False)
-    elif method == "cbirrt-bridge":
-        res = guided_cbirrt(problem, rng, cfg, use_pose=False, use_guiding=False, sampler="bridge")
-    elif method == "cbirrt-guiding":
-        res = guided_cbirrt(problem, rng, cfg, use_pose=False, use_guiding=True)
-    elif method == "cbirrt-guiding-pose":
-        res = guided_cbirrt(problem, rng, cfg, use_pose=True, use_guiding=True)
-    elif method == "ompl-rrtconnect":
-        from .ompl_backend import ompl_rrtconnect
-
+    if method is Method.OMPL_RRTCONNECT:
         res = ompl_rrtconnect(problem, rng, cfg)
     else:
-        from .race import race
+        res = guided_cbirrt(problem, rng, cfg, **_CBIRRT_VARIANTS[method])
+    return validated(problem, dataclasses.replace(res, method=method)) if validate else \
+        dataclasses.replace(res, method=method)
 
-        res = race(problem, rng, cfg)
-    res = PlanResult(res.status, res.path, res.time_s, res.stats, res.reason, res.edge_constraints, method)
-    if res.status != "success" or not validate:
+
+def validated(problem: PlanningProblem, res: PlanResult) -> PlanResult:
+    """``res`` with its path validated independently under the constraints each edge was planned with: a
+    success whose path fails validation becomes a failure with the validator's reason."""
+    if res.status is not PlanStatus.SUCCESS:
         return res
     t0 = time.perf_counter()
     rep = validate_path(problem, res.path, edge_constraints=res.edge_constraints)
@@ -81,7 +113,7 @@ def plan(problem: PlanningProblem, method: str = DEFAULT_METHOD, cfg: CBiRRTConf
     stats["validation"] = {"ok": rep.ok, "reason": rep.reason, "n_checks": rep.n_checks,
                            "worst_constraint": rep.worst_constraint, "time_s": round(time.perf_counter() - t0, 3)}
     if not rep.ok:
-        log.warning("%s path failed validation: %s", method, rep.reason)
-        return PlanResult("failure", res.path, res.time_s, stats, f"the path failed validation: {rep.reason}",
-                          res.edge_constraints, method)
-    return PlanResult("success", res.path, res.time_s, stats, "", res.edge_constraints, method)
+        log.warning("%s path failed validation: %s", res.method, rep.reason)
+        return dataclasses.replace(res, status=PlanStatus.FAILURE, stats=stats,
+                                   reason=f"the path failed validation: {rep.reason}")
+    return dataclasses.replace(res, stats=stats, reason="")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Callable, Sequence
 
 import numpy as np
@@ -19,7 +20,7 @@ from .edges import EdgeChecker, PlanStats
 from .problem import PlanningProblem, joint_delta, object_pose, unwrap_path
 from .projection import ProjectionConfig, project
 
-__all__ = ["CBiRRTConfig", "PlanResult", "Tree", "constrained_extend", "connect_trees", "grow_goals", "cbirrt"]
+__all__ = ["CBiRRTConfig", "PlanStatus", "PlanResult", "Tree", "constrained_extend", "connect_trees", "grow_goals", "cbirrt"]
 
 
 @dataclass(frozen=True)
@@ -62,12 +63,21 @@ class CBiRRTConfig:
     projection: ProjectionConfig = ProjectionConfig(tol=3e-4)
 
 
+class PlanStatus(StrEnum):
+    """How a planning call ended. A ``StrEnum``: its members compare equal to, and print as, their values."""
+
+    SUCCESS = "success"
+    FAILURE = "failure"
+    NOT_APPLICABLE = "not_applicable"  # the method may violate the task's hard requirement (Table 1's N/A)
+
+
 @dataclass(frozen=True)
 class PlanResult:
-    """``status`` is "success", "failure" or "not_applicable"; ``path`` (N, dof) or None; ``reason`` on
-    failure. ``edge_constraints`` (N-1 tuples of TSRs) are the constraints each edge was planned with."""
+    """``status`` a :class:`PlanStatus`; ``path`` (N, dof) or None; ``reason`` on failure.
+    ``edge_constraints`` (N-1 tuples of TSRs) are the constraints each edge was planned with; ``method``
+    the planner's :class:`~pipeline.planning.api.Method` value."""
 
-    status: str
+    status: PlanStatus
     path: np.ndarray | None
     time_s: float
     stats: dict = field(default_factory=dict)
@@ -216,7 +226,7 @@ def cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRRTConfig
                                t0 + cfg.timeout_s, uniform_sampler(problem))
     stats_d = {**info, **stats.to_dict()}
     if path is None:
-        return PlanResult("failure", None, time.perf_counter() - t0, stats_d,
+        return PlanResult(PlanStatus.FAILURE, None, time.perf_counter() - t0, stats_d,
                           f"no connection within {info['iterations']} iterations / {cfg.timeout_s:.0f} s")
-    return PlanResult("success", np.array(path), time.perf_counter() - t0, stats_d,
+    return PlanResult(PlanStatus.SUCCESS, np.array(path), time.perf_counter() - t0, stats_d,
                       edge_constraints=tuple([cons] * (len(path) - 1)))

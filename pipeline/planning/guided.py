@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..tsr import TSR, TSRSet
-from .cbirrt import CBiRRTConfig, PlanResult, Tree, connect_trees, constrained_extend, uniform_sampler
+from .cbirrt import CBiRRTConfig, PlanResult, PlanStatus, Tree, connect_trees, constrained_extend, uniform_sampler
 from .edges import EdgeChecker, PlanStats
 from .problem import PlanningProblem, object_pose, unwrap_path
 from .projection import project
@@ -232,11 +232,11 @@ def guided_cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRR
         attempts += 1
         stop = deadline if budget is None else min(deadline, time.perf_counter() + budget)
         res, may_retry = _chain_attempt(problem, rng, cfg, stages, pose, edges, base, stats, t0, stop)
-        if res.status == "success" or not may_retry or budget is None or time.perf_counter() >= deadline - 1e-3:
+        if res.status is PlanStatus.SUCCESS or not may_retry or budget is None or time.perf_counter() >= deadline - 1e-3:
             res.stats["attempts"] = attempts
             return res
         log.info("%s: no path after a %.0f s attempt (%s); starting over with twice the budget",
-                 problem.extra.get("task", "task"), budget, res.reason)
+                 problem.name, budget, res.reason)
         budget *= 2
 
 
@@ -261,7 +261,7 @@ def _chain_attempt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiR
             goals = [g for g in problem.q_goals if all(c.distance(object_pose(problem, g)) <= tol for c in cons)]
             if not goals and len(cons) > len(pose):
                 log.warning("%s: no goal configuration lies in the last guiding TSR; the last stage keeps only the "
-                            "pose constraint", problem.extra.get("task", "task"))
+                            "pose constraint", problem.name)
                 cons = pose
                 goals = [g for g in problem.q_goals if all(c.distance(object_pose(problem, g)) <= tol for c in cons)]
             goal_sampler = _final_goal_sampler(problem, edges, cons, cfg) if problem.sample_goal else None
@@ -322,7 +322,7 @@ def _chain_attempt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiR
         edge_cons.extend([cons] * (len(path) - 1))
         current = [path[-1]]
     st = {"stages": stage_info, "iterations": sum(s["iterations"] for s in stage_info), **stats.to_dict()}
-    return PlanResult("success", np.array(full), time.perf_counter() - t0, st, edge_constraints=tuple(edge_cons)), False
+    return PlanResult(PlanStatus.SUCCESS, np.array(full), time.perf_counter() - t0, st, edge_constraints=tuple(edge_cons)), False
 
 
 def _entry_poses(problem: PlanningProblem, stage: Stage, share: float = 0.3):
@@ -377,4 +377,4 @@ def _final_goal_sampler(problem: PlanningProblem, edges: EdgeChecker, cons: tupl
 
 def _fail(t0, stats, stage_info, reason) -> PlanResult:
     st = {"stages": stage_info, "iterations": sum(s["iterations"] for s in stage_info), **stats.to_dict()}
-    return PlanResult("failure", None, time.perf_counter() - t0, st, reason)
+    return PlanResult(PlanStatus.FAILURE, None, time.perf_counter() - t0, st, reason)

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from .cbirrt import CBiRRTConfig, PlanResult
+from .cbirrt import CBiRRTConfig, PlanResult, PlanStatus
 from .edges import EdgeChecker, PlanStats
 from .problem import PlanningProblem
 
@@ -32,7 +32,7 @@ def ompl_available() -> bool:
 def ompl_rrtconnect(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRRTConfig = CBiRRTConfig()) -> PlanResult:
     global _seeded
     if not ompl_available():
-        return PlanResult("failure", None, 0.0, {}, "the ompl package is not installed (pip install ompl)")
+        return PlanResult(PlanStatus.FAILURE, None, 0.0, {}, "the ompl package is not installed (pip install ompl)")
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
@@ -87,7 +87,7 @@ def ompl_rrtconnect(problem: PlanningProblem, rng: np.random.Generator, cfg: CBi
     dt = time.perf_counter() - t0
     st = {"planner": "ompl.geometric.RRTConnect", "range_rad": float(cfg.step_rad) * 3, **stats.to_dict()}
     if not ss.haveExactSolutionPath():
-        return PlanResult("failure", None, dt, st, f"OMPL RRTConnect found no exact solution within {cfg.timeout_s:.0f} s ({solved})")
+        return PlanResult(PlanStatus.FAILURE, None, dt, st, f"OMPL RRTConnect found no exact solution within {cfg.timeout_s:.0f} s ({solved})")
     p = ss.getSolutionPath()
     path = np.array([to_q(p.getState(i)) for i in range(p.getStateCount())])
-    return PlanResult("success", path, dt, st, edge_constraints=tuple([()] * (len(path) - 1)))
+    return PlanResult(PlanStatus.SUCCESS, path, dt, st, edge_constraints=tuple([()] * (len(path) - 1)))

@@ -1,12 +1,12 @@
 """What a planner needs, behind small Protocols so planners and their tests do not import PyBullet."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
-__all__ = ["RobotModel", "PlanningProblem", "object_pose", "joint_delta", "unwrap_path"]
+__all__ = ["RobotModel", "CollisionChecker", "PlanningProblem", "object_pose", "joint_delta", "unwrap_path"]
 
 
 @runtime_checkable
@@ -25,6 +25,15 @@ class RobotModel(Protocol):
     def joint_origins(self, q: np.ndarray) -> np.ndarray: ...
 
 
+@runtime_checkable
+class CollisionChecker(Protocol):
+    """Is this arm configuration, with its held object, in collision? ``tol_m`` (optional): the contact
+    depth tolerated, in metres. A checker that also offers ``clearance(q, max_m) -> float`` (the distance
+    to the nearest obstacle, capped at ``max_m``) lets edge checks take long steps far from obstacles."""
+
+    def in_collision(self, q: np.ndarray) -> bool: ...
+
+
 @dataclass(frozen=True)
 class PlanningProblem:
     """Start/goal configurations, the held object, the constraints, and the collision checker.
@@ -35,7 +44,7 @@ class PlanningProblem:
     ``sample_goal`` let planners make new configurations (goal roots, configurations in a guiding TSR)."""
 
     robot: RobotModel
-    checker: object  # robots.collision.CollisionChecker
+    checker: CollisionChecker
     q_start: np.ndarray
     q_goals: Sequence[np.ndarray]
     T_tool_object: np.ndarray
@@ -48,7 +57,7 @@ class PlanningProblem:
     ik: Callable | None = None  # ik(T_world_tool, rng, q_seed) -> q (dof,) or None
     sample_goal: Callable | None = None  # sample_goal(rng) -> a new collision-free goal configuration or None
     requirement: Callable | None = None  # requirement(T_world_object) -> bool: the task's hard requirement
-    extra: dict = field(default_factory=dict)
+    name: str = "problem"  # names the problem in log lines (the task's name)
 
 
 def object_pose(problem: PlanningProblem, q: np.ndarray) -> np.ndarray:

@@ -13,19 +13,90 @@ from __future__ import annotations
 import itertools
 import json
 import time
+from dataclasses import replace
 from math import comb
 
 import numpy as np
 import pybullet as pb
+from scipy.optimize import minimize
 
-__all__ = ["bench_task", "bench_segmentation"]
+from mocap_io.transforms import matrix_to_quat
+from tasks import build_scene, demo_truth_path, get_task
+from ..demonstration import load_demonstration
+from ..exploration import ExplorationConfig, QueryChecker, exploration_scales, explore_pose
+from ..learning import LearnConfig, learn
+from ..segmentation import fit_staircase, tv_denoise
+from ..tsr import TSR
+
+try:  # optional: the segmentation benchmark's third baseline (pip install cvxpy)
+    import cvxpy as cp
+except ImportError:
+    cp = None
+
+__all__ = ["bench_task", "bench_segmentation", "LoggingChecker", "replay_queries", "explore_logged"]
+
+
+class LoggingChecker(QueryChecker):
+    """A :class:`QueryChecker` that records every query as (p, q, cap), cap None for a contact check, so
+    that the queries can be replayed bare (their time is measured there, not here: timing each ~20 us
+    query would itself cost a few percent)."""
+
+    def __init__(self, scene, log: list):
+        super().__init__(scene)
+        self.log = log
+
+    def __call__(self, p, q) -> bool:
+        self.log.append((p, q, None))
+        return super().__call__(p, q)
+
+    def clearance_pq(self, p, q, cap: float) -> float:
+        self.log.append((p, q, cap))
+        return super().clearance_pq(p, q, cap)
+
+
+def replay_queries(scene, log: list) -> float:
+    """Seconds to run the logged queries again with nothing else in the loop (the raw PyBullet cost of an
+    exploration's checks)."""
+    coll, clear = scene.object_in_collision_pq, scene.object_clearance_pq
+    t0 = time.perf_counter()
+    for p, q, cap in log:
+        if cap is None:
+            coll(p, q)
+        else:
+            clear(p, q, cap)
+    return time.perf_counter() - t0
+
+
+def explore_logged(task, T_ref_demo: np.ndarray, indices, pose_tsr: TSR,
+                   cfg: ExplorationConfig = ExplorationConfig(), seed: int = 0, repeats: int = 3) -> dict:
+    """Explore the demonstrated poses ``indices`` in this process (as :func:`~pipeline.exploration.explore`
+    does, same seeds), logging every PyBullet query, then replay the log bare on the same scene; both
+    ``repeats`` times, alternating, keeping the fastest of each (the same seeds give the same queries).
+
+    Returns ``{"explore_s", "replay_s", "n_queries", "overhead_ratio"}``: the exploration's own time
+    (scene building excluded) against the raw cost of exactly its checks, measured side by side."""
+    sc = exploration_scales(task, cfg)
+    client = pb.connect(pb.DIRECT)
+    t_explore, t_replay = [], []
+    try:
+        scene = build_scene(task, client)
+        log: list = []
+        for r in range(max(1, repeats)):
+            t0 = time.perf_counter()
+            for i in indices:  # the first pass records the queries; the others run as explore() does
+                explore_pose(scene, task.T_world_ref, T_ref_demo[i], pose_tsr, cfg, sc,
+                             np.random.default_rng([seed, int(i)]),
+                             checker=LoggingChecker(scene, log) if r == 0 else None)
+            t_explore.append(time.perf_counter() - t0)
+            t_replay.append(replay_queries(scene, log))
+    finally:
+        pb.disconnect(client)
+    return {"explore_s": min(t_explore), "replay_s": min(t_replay), "n_queries": len(log),
+            "overhead_ratio": min(t_explore) / min(t_replay)}
 
 
 def _raw_check_cost(task, poses: np.ndarray, n: int = 2000) -> float:
     """Seconds per object-only check at (perturbed) demonstrated poses, nothing else in the loop."""
-    from mocap_io.transforms import matrix_to_quat
-    from tasks import build_scene
-
     c = pb.connect(pb.DIRECT)
     try:
         scene = build_scene(task, c)
@@ -43,13 +114,6 @@ def _raw_check_cost(task, poses: np.ndarray, n: int = 2000) -> float:
 
 
 def bench_task(name: str, seed: int = 0, workers: int = 2) -> dict:
-    from dataclasses import replace
-
-    from pipeline.demonstration import load_demonstration
-    from pipeline.exploration import explore_logged
-    from pipeline.learning import LearnConfig, learn
-    from tasks import demo_truth_path, get_task
-
     task = get_task(name)
     demo = load_demonstration(task)
     cfg = LearnConfig()
@@ -58,7 +122,7 @@ def bench_task(name: str, seed: int = 0, workers: int = 2) -> dict:
     raw = _raw_check_cost(task, demo.T_ref_obj)
     # the exploration loop against a bare replay of exactly its PyBullet queries, side by side
     every4 = range(0, len(demo.T_ref_obj), 4)
-    rep = explore_logged(task, demo.T_ref_obj, every4, L.pose_constraint, cfg.exploration,
+    rep = explore_logged(task, demo.T_ref_obj, every4, L.pose_constraint_world, cfg.exploration,
                          seed=L.meta["seed_exploration"])
     replay_per_query = rep["replay_s"] / rep["n_queries"]
     passage = json.loads(demo_truth_path(name).read_text())["passage_time_s"]
@@ -80,15 +144,11 @@ def bench_task(name: str, seed: int = 0, workers: int = 2) -> dict:
             "loop_ratio_vs_replay": rep["overhead_ratio"],
             "wall_ratio_vs_replay": wall * procs / L.meta["n_checks"] / replay_per_query,
             "pose_constraint_rpy_bounds": [[None if not np.isfinite(v) else float(v) for v in r]
-                                           for r in L.pose_constraint.Bw[3:]],
-            "guiding": ["free" if t is None else "TSR" for _, t in L.guiding]}
+                                           for r in L.pose_constraint_world.Bw[3:]],
+            "guiding": ["free" if t is None else "TSR" for _, t in L.guiding_ref]}
 
 
 def bench_segmentation(seed: int = 0) -> dict:
-    from scipy.optimize import minimize
-
-    from pipeline.segmentation import fit_staircase, tv_denoise
-
     rng = np.random.default_rng(seed)
     n = 200
     y = np.r_[0.03 * np.ones(70), 0.5 * np.ones(40), 0.95 * np.ones(90)] + 0.05 * rng.normal(size=n)
@@ -104,10 +164,7 @@ def bench_segmentation(seed: int = 0) -> dict:
                    options={"maxiter": 50000, "ftol": 1e-15, "gtol": 1e-12})
     t_qp = time.perf_counter() - t0
     qp_err = float(np.max(np.abs((y - D.T @ res.x) - x)))
-    cvx = {}
-    try:
-        import cvxpy as cp
-
+    if cp is not None:
         xv = cp.Variable(n)
         prob = cp.Problem(cp.Minimize(0.5 * cp.sum_squares(xv - y) + lam * cp.norm1(cp.diff(xv))))
         t0 = time.perf_counter()
@@ -115,7 +172,7 @@ def bench_segmentation(seed: int = 0) -> dict:
         t_cvx = time.perf_counter() - t0
         cvx = {"cvxpy_s": t_cvx, "tv_speedup_vs_cvxpy": t_cvx / t_tv, "cvxpy_solver": prob.solver_stats.solver_name,
                "cvxpy_max_abs_difference": float(np.max(np.abs(xv.value - x)))}
-    except ImportError:
+    else:
         cvx = {"cvxpy_s": None, "note_cvxpy": "cvxpy not installed (pip install cvxpy, or the 'bench' extra)"}
     t0 = time.perf_counter()
     _, _, sse5 = fit_staircase(y, 5)

@@ -1,6 +1,6 @@
-"""Planning benchmark (the planning issue's section 4): tasks x methods x seeds, each trial a fresh
-:func:`plan_task` in a worker process, rows appended to a CSV as trials finish (resumable: finished
-(task, method, seed) rows are skipped), summary per task and method."""
+"""Planning benchmark: tasks x methods x seeds, each trial one :func:`~pipeline.plan_stage.plan_task`
+in a worker process, rows appended to a CSV as trials finish (resumable: finished (task, method, seed)
+rows are skipped), summary per task and method, and the breakdown of planning time."""
 from __future__ import annotations
 
 import csv
@@ -11,11 +11,18 @@ import platform
 from dataclasses import replace
 from pathlib import Path
 
+import time
+
 import numpy as np
+import pybullet as pb
 
 from mocap_io.atomic import atomic_write_text
+from tasks import build_scene, get_task
+from ..learning import load_learned
+from ..plan_stage import plan_task
+from ..planning import CBiRRTConfig
 
-__all__ = ["run_trials", "trial_row", "summarize", "breakdown", "markdown", "machine_label", "FIELDS"]
+__all__ = ["run_trials", "trial_row", "check_cost_us", "summarize", "breakdown", "markdown", "machine_label", "FIELDS"]
 
 FIELDS = ["task", "method", "seed", "status", "reason", "time_s", "n_waypoints", "validation_checks",
           "collision_checks", "check_time_s", "clearance_time_s", "projection_time_s", "ik_time_s",
@@ -27,33 +34,27 @@ _CACHE: dict = {}  # per worker process: task name -> (client, scene), kept betw
 
 def _trial(args):
     task_name, method, seed, timeout_s, learned_path = args
-    from pipeline.learning import load_learned
-
     learned = load_learned(learned_path) if learned_path else None
     return trial_row(task_name, method, seed, timeout_s, learned)
 
 
 def trial_row(task_name: str, method: str, seed: int, timeout_s: float, learned) -> dict:
-    """One planning trial (:func:`plan_task` on this process's cached scene of the task) as a result row."""
-    import pybullet as pb
-
-    from pipeline.planning import CBiRRTConfig
-    from pipeline.planning.runner import plan_task
-    from tasks import build_scene, get_task
-
+    """One planning trial (:func:`plan_task` on this process's cached scene of the task) as a result row,
+    with the raw cost of one collision check measured on the same problem."""
     task = get_task(task_name)
     if task_name not in _CACHE:
         c = pb.connect(pb.DIRECT)
         _CACHE[task_name] = (c, build_scene(task, c, with_robot=True))
     _, scene = _CACHE[task_name]
-    res, info = plan_task(task, learned, method, replace(CBiRRTConfig(), timeout_s=timeout_s), seed=seed, scene=scene)
+    tp = plan_task(task, learned, method, replace(CBiRRTConfig(), timeout_s=timeout_s), seed=seed, scene=scene)
+    res = tp.result
     c, t = res.stats.get("counts", {}), res.stats.get("times_s", {})
     return {"task": task_name, "method": method, "seed": seed, "status": res.status, "reason": res.reason,
             "time_s": round(res.time_s, 3), "n_waypoints": 0 if res.path is None else len(res.path),
             "validation_checks": res.stats.get("validation", {}).get("n_checks", 0),
             "collision_checks": c.get("collision_check", 0), "check_time_s": t.get("collision_check", 0.0),
             "clearance_time_s": t.get("clearance_query", 0.0), "projection_time_s": t.get("projection", 0.0),
-            "ik_time_s": t.get("ik", 0.0), "check_cost_us": info.get("check_cost_us", 0.0),
+            "ik_time_s": t.get("ik", 0.0), "check_cost_us": check_cost_us(tp.problem),
             "path_sha": _path_sha(res.path), "machine": machine_label()}
 
 
@@ -63,6 +64,14 @@ def _path_sha(path) -> str:
     if path is None:
         return ""
     return hashlib.sha256(np.ascontiguousarray(path, dtype=np.float64).tobytes()).hexdigest()[:16]
+
+
+def check_cost_us(prob, n: int = 200) -> float:
+    """The raw cost of one collision check at the start configuration (the breakdown's baseline)."""
+    t0 = time.perf_counter()
+    for _ in range(n):
+        prob.checker.in_collision(prob.q_start)
+    return round((time.perf_counter() - t0) / n * 1e6, 1)
 
 
 def machine_label() -> str:
@@ -87,8 +96,6 @@ def _write(path: Path, rows: list[dict]) -> None:
 def run_trials(tasks, methods, seeds, timeout_s: float, learned_dir: Path, out_csv: Path, workers: int = 2,
                progress=None) -> list[dict]:
     """Run the missing trials; ``learned_dir/<demo task>/learned.json`` must exist (see scripts)."""
-    from tasks import get_task
-
     rows = _read(out_csv)
     done = {(r["task"], r["method"], int(r["seed"])) for r in rows}
     todo = []

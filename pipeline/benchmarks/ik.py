@@ -9,8 +9,9 @@ import time
 import numpy as np
 import pybullet as pb
 
-from .kinematics import IKConfig
-from .pr2 import PR2
+from mocap_io.transforms import pq_from_pose
+from robots.kinematics import IKConfig
+from robots.pr2 import PR2
 
 __all__ = ["ik_benchmark", "machine_info"]
 
@@ -30,8 +31,6 @@ def _pybullet_ik(robot: PR2, T_world_tool: np.ndarray, rng: np.random.Generator,
                  restarts: int) -> tuple[bool, int]:
     """PyBullet IK on the whole PR2, non-arm joints heavily damped, random restarts; success is checked
     with the same criterion as ours (pose error and joint limits, torso held)."""
-    from mocap_io.transforms import pq_from_pose
-
     c, body = robot.client, robot.body
     movable = [j for j in range(pb.getNumJoints(body, physicsClientId=c))
                if pb.getJointInfo(body, j, physicsClientId=c)[2] != pb.JOINT_FIXED]

@@ -14,8 +14,12 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402 - after choosing the headless backend
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
 
 from mocap_io.atomic import atomic_write_bytes, atomic_write_text
 
@@ -120,11 +124,6 @@ def transfer_table(s: pd.DataFrame) -> str:
 def plot_times(df: pd.DataFrame, path: Path) -> Path:
     """Planning-time distributions per task and method (log scale): the successful trials as points, the
     failures as crosses at their timeout."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     tasks = [t for t in PAPER_TASKS + TRANSFER_TASKS if t in set(df["task"])]
     methods = [m for m, _ in COLUMNS if m in set(df["method"])]
     fig, ax = plt.subplots(figsize=(max(8, 1.4 * len(tasks)), 4.8))

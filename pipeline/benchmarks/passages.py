@@ -5,8 +5,8 @@ import numpy as np
 import pybullet as pb
 
 from mocap_io.transforms import axis_angle_matrix, make_pose
-from .catalog import get_task
-from .scene import Scene, build_scene
+from tasks.catalog import get_task
+from tasks.scene import Scene, build_scene
 
 __all__ = ["perturbation_collision_rate", "passage_report", "PASSAGE_CHECKS"]
 

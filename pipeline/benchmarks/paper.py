@@ -1,7 +1,7 @@
-"""The paper's benchmark on Dask (the benchmark issue): every (task, method, seed) trial is one Dask task.
+"""The paper's benchmark (Tables 1-2, Section 5.3) on Dask: every (task, method, seed) trial is one Dask task.
 
 Workers keep one PyBullet client and the loaded scene per task between trials
-(:func:`pipeline.bench_planning.trial_row`); the learned constraints are computed (or taken from the stage
+(:func:`pipeline.benchmarks.planning.trial_row`); the learned constraints are computed (or taken from the stage
 cache) once per paper task on the client and shipped to the workers with the trials. Rows are written to
 ``DIR/trials.parquet`` as trials finish (atomically: a rewrite of the whole file, a few ms for thousands of
 rows), and a rerun with the same DIR skips the finished (task, method, seed) trials, so a crash or Ctrl-C
@@ -21,10 +21,17 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import dask
 import pandas as pd
+from distributed import Client, LocalCluster, as_completed, get_worker
 
 from mocap_io.atomic import atomic_write_bytes
-from .errors import PipelineError
+from tasks import TASK_NAMES, get_task
+from ..cache import VERSION, LearnSettings, learned_for_task
+from ..errors import PipelineError
+from ..planning.api import METHODS
+from .planning import trial_row
+from .report import COLUMNS
 
 __all__ = ["BenchmarkConfig", "QUICK", "run_benchmark", "read_trials", "trial_plan", "git_commit", "TRIALS_FILE"]
 
@@ -53,16 +60,12 @@ QUICK_BASELINES = {"cbirrt": ("unhang_tire", "retrieve_cup")}
 
 def all_methods() -> tuple:
     """The paper's four planners and OMPL's RRTConnect: the tables' columns."""
-    from .bench_report import COLUMNS
-
     return tuple(m for m, _ in COLUMNS)
 
 
 def trial_plan(cfg: BenchmarkConfig, extra: dict | None = None) -> list[tuple[str, str, int]]:
     """The (task, method, seed) trials of a configuration, in submission order (seed-major, so that an
     interrupted run has covered every task and method about equally). ``extra``: method -> tasks added."""
-    from tasks import TASK_NAMES
-
     tasks = list(cfg.tasks or TASK_NAMES)
     methods = list(cfg.methods or all_methods())
     out = []
@@ -79,7 +82,7 @@ def trial_plan(cfg: BenchmarkConfig, extra: dict | None = None) -> list[tuple[st
 
 def git_commit() -> str:
     """The commit of the package's checkout ("+dirty" with local changes), or "unknown"."""
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     try:
         c = subprocess.run(["git", "-C", str(root), "rev-parse", "--short=10", "HEAD"], capture_output=True,
                            text=True, timeout=10).stdout.strip()
@@ -108,32 +111,18 @@ def _write_trials(out_dir: Path, rows: list[dict]) -> None:
 
 
 def learned_for_tasks(tasks, cfg: BenchmarkConfig, say=lambda s: None) -> dict:
-    """Paper task name -> LearnedConstraints, one per paper task (transfer tasks use their paper task's)."""
-    from tasks import demo_path, get_task
-
-    from .demonstration import load_demonstration
-    from .learning import load_learned
-    from .run import RunConfig, cached_learn
-
+    """Paper task name -> LearnedConstraints, one per paper task (transfer tasks use their paper task's):
+    ``cfg.learned_dir/<paper task>/learned.json``, or the stage cache."""
     out = {}
     for t in tasks:
         task = get_task(t)
         paper = task.demo_task if task.transfer_of else t
         if paper in out:
             continue
-        if cfg.learned_dir:
-            f = Path(cfg.learned_dir) / paper / "learned.json"
-            if not f.exists():
-                raise PipelineError(f"{f}: no learned constraints for {paper} (scripts/learn.py {paper} --out "
-                                    f"{Path(cfg.learned_dir) / paper})")
-            out[paper] = load_learned(f)
-            say(f"{paper}: learned constraints from {f}")
-            continue
-        ptask = get_task(paper)
-        demo = load_demonstration(ptask)
-        learned, cached, how = cached_learn(ptask, demo, demo_path(paper), RunConfig(seed=cfg.learn_seed))
-        out[paper] = learned
-        say(f"{paper}: {how}")
+        f = None if not cfg.learned_dir else Path(cfg.learned_dir) / paper / "learned.json"
+        got = learned_for_task(get_task(paper), f, LearnSettings(seed=cfg.learn_seed))
+        out[paper] = got.constraints
+        say(f"{paper}: {got.how}")
     return out
 
 
@@ -157,8 +146,6 @@ def steal_share(a, b) -> float | None:
 def _worker_trial(task_name: str, method: str, seed: int, timeout_s: float, learned, meta: dict) -> dict:
     """Runs on a Dask worker: one trial, with the worker's address, the machine's CPU steal share during the
     trial and the run's metadata."""
-    from .bench_planning import trial_row
-
     t0 = time.perf_counter()
     c0 = cpu_times()
     try:
@@ -167,10 +154,8 @@ def _worker_trial(task_name: str, method: str, seed: int, timeout_s: float, lear
         row = {"task": task_name, "method": method, "seed": seed, "status": "error",
                "reason": f"{type(e).__name__}: {e}", "time_s": round(time.perf_counter() - t0, 3)}
     try:
-        from distributed import get_worker
-
         row["worker"] = get_worker().address
-    except (ImportError, ValueError):
+    except ValueError:
         row["worker"] = f"pid {os.getpid()}"
     row["wall_s"] = round(time.perf_counter() - t0, 3)
     row["cpu_steal"] = steal_share(c0, cpu_times())
@@ -186,9 +171,6 @@ WORKER_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.worke
 
 
 def _cluster(scheduler: str | None, workers: int | None):
-    import dask
-    from distributed import Client, LocalCluster
-
     dask.config.set(WORKER_CONFIG)
 
     if scheduler:
@@ -207,13 +189,6 @@ def run_benchmark(cfg: BenchmarkConfig, out_dir: Path, scheduler: str | None = N
                   extra: dict | None = None, progress=None, say=lambda s: None) -> pd.DataFrame:
     """Run the trials of ``cfg`` that ``out_dir/trials.parquet`` does not have yet; returns all rows.
     ``progress(done, total, row)`` after each finished trial."""
-    from distributed import as_completed
-
-    from tasks import TASK_NAMES, get_task
-
-    from .planning.api import METHODS
-    from .run import VERSION
-
     for t in cfg.tasks or ():
         if t not in TASK_NAMES:
             raise PipelineError(f"--tasks: unknown task {t!r} (known: {', '.join(TASK_NAMES)})")

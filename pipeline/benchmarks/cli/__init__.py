@@ -1,0 +1,1 @@
+"""The benchmark command-line tools (``lfd-benchmark`` and ``scripts/bench_*.py``)."""

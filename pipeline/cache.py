@@ -1,0 +1,117 @@
+"""The stage cache: one way to obtain a task's learned constraints.
+
+The key of a cached result hashes the demonstration file's bytes, the body names, the learning settings,
+the seed, the package version, and the content of every project file learning can run (the mocap readers,
+tasks and robots included, found by :func:`pipeline.sources.import_closure`) and of the robot data files.
+Concurrent runs that need the same constraints learn them once: the first holds a lock on the key, the
+others wait for it and reuse its result.
+"""
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import json
+import logging
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from tasks import demo_path, get_task
+from .demonstration import Demonstration, load_demonstration
+from .errors import InputError
+from .learning import LearnConfig, LearnedConstraints, learn, load_learned
+from .paths import user_cache_dir
+from .sources import content_hash, import_closure
+
+__all__ = ["VERSION", "LearnSettings", "Learned", "cache_dir", "code_hash", "cache_key", "cached_learn",
+           "learned_for_task"]
+
+log = logging.getLogger(__name__)
+VERSION = "0.1.0"
+
+#: where learning starts: every project file these import (directly or not) is part of the cache key
+_LEARNING_ENTRIES = ("pipeline.learning", "pipeline.demonstration", "tasks")
+_ROOT = Path(__file__).resolve().parents[1]
+
+
+@dataclass(frozen=True)
+class LearnSettings:
+    """What a cached result depends on besides the files: the learning seed, the exploration processes
+    (the result does not depend on them), the body names picked in the file, and ``fresh`` (learn again
+    and overwrite the cached result)."""
+
+    seed: int = 0
+    workers: int = 2
+    moving_body: str | None = None
+    reference_body: str | None = None
+    fresh: bool = False
+
+    def learn_config(self) -> LearnConfig:
+        cfg = LearnConfig()
+        return replace(cfg, exploration=replace(cfg.exploration, n_workers=self.workers))
+
+
+@dataclass(frozen=True)
+class Learned:
+    """Learned constraints, the file they are kept in, and how they were obtained (one line)."""
+
+    constraints: LearnedConstraints
+    file: Path
+    how: str
+
+
+def cache_dir() -> Path:
+    return user_cache_dir("learned")
+
+
+def code_hash(root: Path | None = None) -> str:
+    """The content of every source file learning can run (the mocap readers, tasks and robots included)
+    and of the robot data files: a change to any of them invalidates the cached constraints."""
+    root = _ROOT if root is None else Path(root)
+    files = import_closure(_LEARNING_ENTRIES, root) + sorted((root / "robots" / "data").glob("*"))
+    return content_hash(files, root)
+
+
+def cache_key(demo_file: Path, task_name: str, settings: LearnSettings) -> str:
+    h = hashlib.sha256()
+    h.update(Path(demo_file).read_bytes())
+    h.update(code_hash().encode())
+    h.update(json.dumps({"task": task_name, "moving": settings.moving_body, "reference": settings.reference_body,
+                         "seed": settings.seed, "learn": asdict(settings.learn_config()), "version": VERSION},
+                        sort_keys=True, default=str).encode())
+    return h.hexdigest()[:20]
+
+
+def cached_learn(learn_task, demo: Demonstration, demo_file: Path, settings: LearnSettings = LearnSettings(),
+                 progress=None) -> Learned:
+    """The learned constraints of ``learn_task`` from ``demo`` (loaded from ``demo_file``): from the cache
+    when the key matches (``settings.fresh`` ignores it), else learned now and cached."""
+    key = cache_key(demo_file, learn_task.name, settings)
+    cached = cache_dir() / key / "learned.json"
+    cached.parent.mkdir(parents=True, exist_ok=True)
+    with open(cached.parent / ".lock", "a+b") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # another run learning the same key finishes first
+        if cached.exists() and not settings.fresh:
+            return Learned(load_learned(cached), cached, f"reused the cached constraints ({cached.parent})")
+        learned = learn(learn_task, demo, settings.learn_config(), np.random.default_rng(settings.seed),
+                        progress=progress)
+        learned.save(cached)
+    return Learned(learned, cached, f"learned in {learned.timings_s['total']:.1f} s")
+
+
+def learned_for_task(task, learned_file: Path | None = None, settings: LearnSettings = LearnSettings(),
+                     progress=None) -> Learned:
+    """``learned_file`` (a ``learned.json``) when given, else the cached constraints of the task's own
+    demonstration (learned now if not cached). A transfer variant uses its paper task's demonstration,
+    learned in that task's scene."""
+    if learned_file is not None:
+        f = Path(learned_file)
+        if f.is_dir():
+            f = f / "learned.json"
+        if not f.exists():
+            raise InputError(f"{f}: no learned constraints there (scripts/learn.py {task.name} --out {f.parent})")
+        return Learned(load_learned(f), f, f"loaded from {f}")
+    learn_task = get_task(task.demo_task) if task.transfer_of else task
+    demo = load_demonstration(task)
+    return cached_learn(learn_task, demo, demo_path(learn_task.name), settings, progress)

@@ -1,0 +1,24 @@
+"""Regenerate the committed demonstrations tasks/<task>/demo.csv and demo_truth.json (seeded)."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+from tasks import PAPER_TASKS
+from tasks.demo import DEMO_SEEDS, write_demo
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog='lfd-make-demos', description=__doc__)
+    ap.add_argument("tasks", nargs="*", default=list(PAPER_TASKS), help=f"paper tasks (default: all of {', '.join(PAPER_TASKS)})")
+    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[2] / "tasks",
+                    help="folder that receives <task>/demo.csv (default: the package's tasks/)")
+    a = ap.parse_args(argv)
+    for t in a.tasks:
+        if t not in DEMO_SEEDS:
+            ap.error(f"{t!r} is not a paper task; choose from {', '.join(PAPER_TASKS)}")
+        csv, truth = write_demo(t, a.out / t, DEMO_SEEDS[t])
+        print(f"{t}: {csv} ({csv.stat().st_size // 1024} KiB), {truth.name}, seed {DEMO_SEEDS[t]}")
+    return 0
+

@@ -1,0 +1,116 @@
+"""One demonstration in, the PR2 doing the task out: import -> filter -> align -> learn -> plan -> retime
+-> execute (PyBullet physics) -> video, everything in one folder (default runs/TASK-<timestamp>/):
+report.json, learned.json, ratio.png, tsr.png, path.npz, trajectory.csv, execution.mp4, keyframes.png.
+
+Exit code 0 only when the execution succeeds; 1 when a stage fails (one line says which and why; what was
+produced so far stays in the folder); 2 on bad input."""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from tqdm import tqdm
+
+from mocap_io import MocapFormatError
+from tasks import TASK_NAMES, get_task
+from ..errors import DemonstrationError, InputError, StageError
+from ..planning.api import DEFAULT_METHOD, METHODS
+from ..retiming import Retimer
+from ..run import RunConfig, run_task
+
+__all__ = ["main", "parser"]
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="lfd-run", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("task", nargs="?", metavar="TASK", help=f"one of: {', '.join(TASK_NAMES)}")
+    ap.add_argument("--list", action="store_true", help="list the tasks and exit")
+    ap.add_argument("--out", type=Path, default=None, metavar="DIR")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--method", choices=METHODS, default=str(DEFAULT_METHOD))
+    ap.add_argument("--retimer", choices=(Retimer.TOPPRA.value, Retimer.RUCKIG.value), default=Retimer.TOPPRA.value)
+    ap.add_argument("--no-video", action="store_true", help="skip the video and keyframes (faster)")
+    ap.add_argument("--timeout-s", type=float, default=180.0, help="planning time limit (default 180 s)")
+    ap.add_argument("--demo", type=Path, default=None, metavar="FILE.csv", help="your own mocap export of the task")
+    ap.add_argument("--moving-body", default=None, help="rigid body name of the moving object in --demo")
+    ap.add_argument("--reference-body", default=None, help="rigid body name of the reference object in --demo")
+    ap.add_argument("--fresh", action="store_true", help="ignore the cached learned constraints")
+    return ap
+
+
+class _Progress:
+    """One line per stage from the run, and a tqdm bar for the long stages (learning, execution)."""
+
+    def __init__(self):
+        self.bar, self.stage = None, None
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = self.stage = None
+
+    def say(self, line: str) -> None:
+        self.close()
+        if line:
+            print(line, flush=True)
+
+    def update(self, stage: str, done: int, total: int) -> None:
+        if self.stage != stage:
+            self.close()
+            unit = "pose" if stage == "learn" else "step"
+            self.bar, self.stage = tqdm(total=total, desc=f"      {stage}", unit=unit, leave=False,
+                                        dynamic_ncols=True), stage
+        self.bar.update(done - self.bar.n)
+
+
+def _list_tasks() -> int:
+    for n in TASK_NAMES:
+        t = get_task(n)
+        kind = f"transfer of {t.transfer_of}" if t.transfer_of else "paper task"
+        print(f"{n:24s} {kind:26s} {t.description}")
+    return 0
+
+
+def _bad_input(msg) -> int:
+    print(f"error: {msg}", file=sys.stderr)
+    return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = parser()
+    a = ap.parse_args(argv)
+    if a.list:
+        return _list_tasks()
+    if a.task is None:
+        ap.error("TASK is required (or --list)")
+    if a.task not in TASK_NAMES:
+        return _bad_input(f"unknown task {a.task!r}; tasks: {', '.join(TASK_NAMES)}")
+    if a.demo is not None and not a.demo.exists():
+        return _bad_input(f"{a.demo}: no such file")
+    if a.timeout_s <= 0:
+        ap.error("--timeout-s must be positive")
+    out = a.out or Path("runs") / f"{a.task}-{time.strftime('%Y%m%d-%H%M%S')}"
+    cfg = RunConfig(seed=a.seed, method=a.method, retimer=a.retimer, video=not a.no_video,
+                    planning_timeout_s=a.timeout_s, fresh=a.fresh, demo=None if a.demo is None else str(a.demo),
+                    moving_body=a.moving_body, reference_body=a.reference_body)
+    prog = _Progress()
+    t0 = time.time()
+    print(f"{a.task}: writing into {out}/", flush=True)
+    try:
+        rep = run_task(a.task, out, cfg, say=prog.say, bar=prog.update)
+    except (MocapFormatError, DemonstrationError, InputError) as e:
+        return _bad_input(e)
+    except StageError as e:
+        if isinstance(e.__cause__, (MocapFormatError, DemonstrationError, InputError)):
+            return _bad_input(e.__cause__)
+        print(f"{a.task}: {e} (partial results and report.json in {out}/)", file=sys.stderr)
+        return 1
+    finally:
+        prog.close()
+    arts = ", ".join(Path(p).name for p in rep.artefacts.values())
+    times = ", ".join(f"{k} {v:.1f} s" for k, v in rep.timings_s.items() if k != "total")
+    print(f"{a.task}: success in {time.time() - t0:.0f} s ({times}); wrote {arts}")
+    return 0

@@ -1,0 +1,246 @@
+"""The plan stage: a task, its scene and its learned constraints become a :class:`PlanningProblem`, which
+the planners of :mod:`pipeline.planning` solve (or the Section 6 race, here because it starts its entrants
+on the task). The run (:mod:`pipeline.run`), ``scripts/plan.py`` and the benchmarks all plan through
+:func:`plan_task`.
+"""
+from __future__ import annotations
+
+import dataclasses
+import io
+import logging
+import multiprocessing as mp
+import queue
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+
+from mocap_io.atomic import atomic_write_bytes, atomic_write_json
+from robots.kinematics import IKConfig
+from tasks import build_scene, get_task
+from tasks.reach import start_goal_configurations
+from tasks.scene import object_radius
+from .errors import PlanningError
+from .learning import LearnedConstraints
+from .planning import CBiRRTConfig, PlanningProblem, PlanResult, PlanStatus
+from .planning.api import Method, as_method, is_applicable, not_applicable, plan, validated
+
+__all__ = ["TaskPlan", "problem_for_task", "tilt_requirement", "plan_task", "race", "RACE_ENTRANTS",
+           "plan_summary", "write_plan"]
+
+log = logging.getLogger(__name__)
+
+#: the race's entrants: the paper's method and the conventional planner it falls back on
+RACE_ENTRANTS = (Method.CBIRRT_GUIDING_POSE, Method.CBIRRT)
+
+
+@dataclass(frozen=True)
+class TaskPlan:
+    """What the plan stage returns: the planner's result, the problem it solved and the scene it was built
+    on (usable while the scene's PyBullet client stays connected), and the time taken to set it up."""
+
+    result: PlanResult
+    problem: PlanningProblem
+    scene: object
+    setup_s: float
+
+
+def tilt_requirement(limit_deg: float):
+    """``requirement(T_world_object)``: the object's z axis within ``limit_deg`` of the world's (the cup
+    stays upright)."""
+    c = float(np.cos(np.radians(limit_deg)))
+    return lambda T: float(T[2, 2]) >= c
+
+
+def _start_and_goals(task, scene, rng: np.random.Generator, n_goals: int, q_start, q_goals):
+    if q_start is not None and q_goals is not None:
+        return q_start, q_goals
+    sg = start_goal_configurations(scene, rng, n_solutions=max(1, n_goals))
+    if not sg["start"]:
+        raise PlanningError(f"{task.name}: IK found no collision-free arm configuration for the start pose "
+                            f"(the object at its start pose, held with the task's grasp)")
+    if not sg["goal"]:
+        raise PlanningError(f"{task.name}: IK found no collision-free arm configuration for the goal pose")
+    return (sg["start"][0] if q_start is None else q_start), (sg["goal"] if q_goals is None else q_goals)
+
+
+def _ik_functions(task, robot, checker):
+    """``ik(T_world_tool, rng, q_seed)`` for the planners (seeded solutions keep continuous joints within pi
+    of the seed) and ``sample_goal(rng)`` (a new collision-free goal configuration, or None)."""
+    ik_cfg = IKConfig(max_restarts=1, max_iters=60)
+    cont = robot.limits.continuous
+
+    def unwrap(q, ref):
+        """Continuous joints moved by whole turns to lie within pi of ``ref`` (IK returns them in [-pi, pi])."""
+        q = np.array(q, dtype=float)
+        q[cont] = ref[cont] + (q[cont] - ref[cont] + np.pi) % (2 * np.pi) - np.pi
+        return q
+
+    def ik(T_world_tool, rng_, q_seed=None):
+        seed = None if q_seed is None else np.where(cont, (np.asarray(q_seed) + np.pi) % (2 * np.pi) - np.pi, q_seed)
+        r = robot.ik(T_world_tool, rng_, q_seed=seed, cfg=ik_cfg)
+        if not r.success:
+            return None
+        return r.q if q_seed is None else unwrap(r.q, np.asarray(q_seed, dtype=float))
+
+    T_goal_tool = task.tool_pose_for_object(task.T_world_goal)
+
+    def sample_goal(rng_):
+        r = robot.ik(T_goal_tool, rng_, cfg=IKConfig(max_restarts=3))
+        if not r.success or checker.in_collision(r.q):
+            return None
+        return r.q
+
+    return ik, sample_goal
+
+
+def problem_for_task(task, scene, learned: LearnedConstraints | None, rng: np.random.Generator,
+                     n_goals: int = 3, q_start: np.ndarray | None = None, q_goals=None) -> PlanningProblem:
+    """Start configuration (the most comfortable collision-free IK solution of the start pose), several
+    goal configurations, the world-frame pose constraint and guiding TSRs (placed through the task's
+    reference frame), IK and goal sampling for the planners, and the task's hard requirement. ``scene``
+    must have been built ``with_robot=True``. ``q_start``/``q_goals`` override the IK (e.g. to give
+    parallel planners the same problem)."""
+    robot, checker = scene.robot, scene.checker
+    q_start, q_goals = _start_and_goals(task, scene, rng, n_goals, q_start, q_goals)
+    cons, guiding, demo = (), (), ()
+    if learned is not None:
+        cons = (learned.pose_constraint_world,)
+        guiding = tuple(None if t is None else t.in_frame(task.T_world_ref) for _, t in learned.guiding_ref)
+        demo = tuple(np.einsum("ij,njk->nik", task.T_world_ref, learned.T_ref_obj[s:e])
+                     for (s, e), _ in learned.guiding_ref)
+    ik, sample_goal = _ik_functions(task, robot, checker)
+    req = tilt_requirement(task.tilt_limit_deg) if task.tilt_limit_deg is not None else None
+    return PlanningProblem(robot=robot.model(), checker=checker, q_start=np.asarray(q_start, dtype=float),
+                           q_goals=tuple(np.asarray(g, dtype=float) for g in q_goals),
+                           T_tool_object=task.T_tool_object, object_radius_m=object_radius(task),
+                           clearance_m=task.tightest_clearance_m, constraints=cons, guiding=guiding,
+                           guiding_poses=demo, ik=ik, sample_goal=sample_goal, requirement=req, name=task.name)
+
+
+def plan_task(task, learned: LearnedConstraints | None, method: str | Method = Method.CBIRRT_GUIDING_POSE,
+              cfg: CBiRRTConfig = CBiRRTConfig(), seed: int = 0, q_start=None, q_goals=None,
+              client: int | None = None, scene=None) -> TaskPlan:
+    """The plan stage. Builds the scene (in ``client``, or a new DIRECT client that is closed afterwards;
+    or reuses the prebuilt ``scene`` of this task, as benchmark workers do), the problem from one
+    generator seeded with ``seed``, and plans with ``method`` (the race included); the path is validated.
+    The returned problem's checker is usable while the scene's client stays connected."""
+    method = as_method(method)
+    own = client is None and scene is None
+    c = pb.connect(pb.DIRECT) if own else client
+    try:
+        t0 = time.perf_counter()
+        if scene is None:
+            scene = build_scene(task, c, with_robot=True)
+        rng = np.random.default_rng(seed)
+        prob = problem_for_task(task, scene, learned, rng, q_start=q_start, q_goals=q_goals)
+        setup_s = time.perf_counter() - t0
+        if method is Method.RACE:
+            res = race(task, learned, prob, rng, cfg) if is_applicable(prob, method) else not_applicable(method)
+            res = validated(prob, dataclasses.replace(res, method=method))
+        else:
+            res = plan(prob, method, cfg, rng)
+        return TaskPlan(res, prob, scene, round(setup_s, 3))
+    finally:
+        if own:
+            pb.disconnect(c)
+
+
+def _entrant(task_name: str, learned, method: Method, cfg: CBiRRTConfig, seed: int, q_start, q_goals,
+             out: "mp.Queue") -> None:
+    """One entrant of the race, in its own process: plans the task and reports (method, status, path,
+    time, reason, stats) on ``out``."""
+    try:
+        res = plan_task(get_task(task_name), learned, method, cfg, seed, q_start=q_start, q_goals=q_goals).result
+        out.put((method, res.status, None if res.path is None else res.path.tolist(), res.time_s, res.reason,
+                 res.stats))
+    except Exception as e:  # noqa: BLE001 - report any failure of the child to the parent
+        out.put((method, PlanStatus.FAILURE, None, 0.0, f"{type(e).__name__}: {e}", {}))
+
+
+def _first_success(procs, out, deadline: float):
+    """(winner, reasons): the first successful entrant's (method, path, time, stats), or None and every
+    entrant's reason."""
+    reasons = {}
+    while len(reasons) < len(procs) and time.perf_counter() < deadline:
+        try:
+            method, status, path, t, reason, stats = out.get(timeout=0.5)
+        except queue.Empty:
+            if not any(p.is_alive() for p in procs) and out.empty():
+                break
+            continue
+        if status == PlanStatus.SUCCESS:
+            return (method, np.array(path), t, stats), reasons
+        reasons[method] = reason
+    return None, reasons
+
+
+def race(task, learned: LearnedConstraints | None, problem: PlanningProblem, rng: np.random.Generator,
+         cfg: CBiRRTConfig = CBiRRTConfig(), entrants=RACE_ENTRANTS) -> PlanResult:
+    """The paper's Section 6 suggestion: run the guided planner and a conventional one in parallel and keep
+    the first valid path. The learned constraints may exclude every solution (a wrong demonstration); the
+    conventional planner is probabilistically complete, the guided one fast: together, both.
+
+    Each entrant runs in its own process (spawn start method: each has its own PyBullet client) on the
+    task, the learned constraints and the problem's start and goal configurations; its path is validated
+    in the child. Returns the first success, or every entrant's reason when all fail."""
+    entrants = [m for m in entrants if is_applicable(problem, m)]
+    t0 = time.perf_counter()
+    ctx = mp.get_context("spawn")
+    out = ctx.Queue()
+    seeds = rng.integers(0, 2**31 - 1, len(entrants))
+    procs = [ctx.Process(target=_entrant, daemon=True,
+                         args=(task.name, learned, m, cfg, int(s),
+                               problem.q_start.tolist(), [g.tolist() for g in problem.q_goals], out))
+             for m, s in zip(entrants, seeds)]
+    for p in procs:
+        p.start()
+    try:  # children have their own time limit; the deadline is a safety net
+        winner, reasons = _first_success(procs, out, t0 + cfg.timeout_s + 60.0)
+    finally:
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            p.join(timeout=5)
+    dt = time.perf_counter() - t0
+    names = [str(m) for m in entrants]
+    if winner is None:
+        why = "; ".join(f"{m}: {r}" for m, r in reasons.items()) or "no entrant reported"
+        return PlanResult(PlanStatus.FAILURE, None, dt, {"entrants": names}, f"every entrant failed ({why})")
+    method, path, t, stats = winner
+    # the winner validated its path under its own chain in its process; the parent re-validates it under
+    # the pose constraint where the winner kept it (every entrant keeps it where the task requires it)
+    cons = tuple(problem.constraints) if method == Method.CBIRRT_GUIDING_POSE else ()
+    return PlanResult(PlanStatus.SUCCESS, path, dt, {"winner": str(method), "winner_time_s": t, "entrants": names,
+                                                     "winner_stats": stats},
+                      edge_constraints=tuple([cons] * (len(path) - 1)))
+
+
+def plan_summary(task_name: str, res: PlanResult) -> str:
+    """One line: the method, the status, and the time and validation (on success) or the reason."""
+    if res.status is PlanStatus.SUCCESS:
+        v = res.stats.get("validation", {})
+        return (f"{task_name} {res.method}: success in {res.time_s:.2f} s, {len(res.path)} waypoints, validated "
+                f"({v.get('n_checks', 0)} checks, worst constraint {v.get('worst_constraint', 0):.2e})")
+    return f"{task_name} {res.method}: {res.status}: {res.reason}"
+
+
+def write_plan(out_dir: Path, task, plan_: TaskPlan, seed: int, cfg: CBiRRTConfig) -> dict:
+    """``path.npz`` (path (N, dof), on success) and ``plan.json``, written atomically."""
+    out_dir = Path(out_dir)
+    res, prob = plan_.result, plan_.problem
+    report = {"task": task.name, "method": res.method, "seed": seed, "status": res.status, "reason": res.reason,
+              "time_s": round(res.time_s, 3), "config": asdict(cfg), "stats": res.stats,
+              "setup_s": plan_.setup_s, "q_start": prob.q_start.tolist(),
+              "q_goals": [g.tolist() for g in prob.q_goals], "clearance_m": prob.clearance_m}
+    if res.path is not None:
+        buf = io.BytesIO()
+        np.savez(buf, path=res.path, validated=res.status is PlanStatus.SUCCESS)
+        atomic_write_bytes(out_dir / "path.npz", buf.getvalue())
+        report["path_file"] = "path.npz"
+        report["n_waypoints"] = len(res.path)
+    atomic_write_json(out_dir / "plan.json", report)
+    return report
