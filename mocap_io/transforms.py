@@ -1,6 +1,6 @@
 """Pose and rotation conversions: the one module where quaternions meet matrices.
 
-Conventions (DEVELOPERS.md): poses are 4x4 float64 homogeneous matrices ``T_a_b`` (frame b in
+Conventions: poses are 4x4 float64 homogeneous matrices ``T_a_b`` (frame b in
 frame a); quaternions are scalar-last ``xyzw`` (PyBullet, scipy) and appear only at the edges.
 Roll-pitch-yaw (``rpy``) is the TSR convention of Berenson et al. (IJRR 2011):
 ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (extrinsic x-y-z).
@@ -15,6 +15,7 @@ __all__ = [
     "quat_to_matrix", "matrix_to_quat", "pose_from_pq", "pq_from_pose", "make_pose", "inv_pose",
     "rpy_to_matrix", "matrix_to_rpy", "axis_angle_matrix", "rotvec_to_matrix", "matrix_to_rotvec",
     "quat_continuous", "quat_premultiply", "linear_columns", "R_ZUP_FROM_YUP", "translation", "rotation_angle",
+    "wrap_to_pi", "axis_angle_matrices",
 ]
 
 #: Rotation taking Y-up coordinates (Motive's default world) to our Z-up world: +90 deg about x.
@@ -117,17 +118,27 @@ def _matrices_to_quats(R: np.ndarray) -> np.ndarray:
     return q
 
 
+def wrap_to_pi(a):
+    """Angles (radians, any shape) wrapped into [-pi, pi)."""
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def axis_angle_matrices(u: np.ndarray, angle_rad: np.ndarray) -> np.ndarray:
+    """Rodrigues, vectorised: rotations by ``angle_rad`` (N,) about unit axes ``u`` (N, 3) -> (N, 3, 3),
+    ``R = c I + s [u]x + (1 - c) u u^T``."""
+    c, s_ = np.cos(angle_rad), np.sin(angle_rad)
+    C = 1.0 - c
+    x, y, z = u[:, 0], u[:, 1], u[:, 2]
+    return np.stack([np.stack([c + x * x * C, x * y * C - z * s_, x * z * C + y * s_], axis=1),
+                     np.stack([y * x * C + z * s_, c + y * y * C, y * z * C - x * s_], axis=1),
+                     np.stack([z * x * C - y * s_, z * y * C + x * s_, c + z * z * C], axis=1)], axis=1)
+
+
 def _rotvecs_to_matrices(rv: np.ndarray) -> np.ndarray:
     """Vectorised Rodrigues: (N, 3) -> (N, 3, 3)."""
     th = np.linalg.norm(rv, axis=1)
     small = th < 1e-12
-    k = rv / np.where(small, 1.0, th)[:, None]
-    c, s_ = np.cos(th), np.sin(th)
-    C = 1.0 - c
-    x, y, z = k[:, 0], k[:, 1], k[:, 2]
-    R = np.stack([np.stack([c + x * x * C, x * y * C - z * s_, x * z * C + y * s_], axis=1),
-                  np.stack([y * x * C + z * s_, c + y * y * C, y * z * C - x * s_], axis=1),
-                  np.stack([z * x * C - y * s_, z * y * C + x * s_, c + z * z * C], axis=1)], axis=1)
+    R = axis_angle_matrices(rv / np.where(small, 1.0, th)[:, None], th)
     if np.any(small):
         v = rv[small]
         R[small] = np.eye(3) + np.array([[np.zeros(len(v)), -v[:, 2], v[:, 1]], [v[:, 2], np.zeros(len(v)), -v[:, 0]],

@@ -1,5 +1,5 @@
-"""Silence PyBullet's C-level prints: its build banner on import, and the PR2 URDF's many "No inertial
-data" warnings. Imports nothing from the project, so every layer can use it."""
+"""Silence C-level prints: PyBullet's build banner on import (:mod:`pipeline.bullet`), and the PR2 URDF's
+many "No inertial data" warnings. Imports nothing from the project, so every layer can use it."""
 from __future__ import annotations
 
 import ctypes
@@ -19,7 +19,7 @@ def _flush_c_stdio() -> None:
     if _LIBC is not None:
         _LIBC.fflush(None)
 
-__all__ = ["fd_silenced", "c_stdout_silenced", "import_pybullet_quietly"]
+__all__ = ["fd_silenced", "c_stdout_silenced"]
 
 
 @contextmanager
@@ -49,11 +49,3 @@ def fd_silenced(fd: int):
 def c_stdout_silenced():
     """Redirect file descriptor 1 to /dev/null for the duration (Python-level output is flushed first)."""
     return fd_silenced(1)
-
-
-def import_pybullet_quietly() -> None:
-    """Import PyBullet with its "pybullet build time" banner (on stderr) silenced; later imports are then
-    silent (a worker process's banner would otherwise cut into the parent's progress bar)."""
-    if "pybullet" not in sys.modules:
-        with fd_silenced(2):
-            import pybullet  # noqa: F401 - the import is the point

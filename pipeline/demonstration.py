@@ -23,6 +23,7 @@ import mocap_io
 from mocap_io import Take
 from mocap_io.take import RigidBodyTrack
 from mocap_io.transforms import inv_pose, make_pose, quat_continuous
+from tasks import demo_path, get_task
 from .errors import DemonstrationError
 
 __all__ = ["FilterConfig", "AlignConfig", "Demonstration", "filter_track", "align", "load_demonstration",
@@ -245,8 +246,6 @@ def load_demonstration(task, path: Path | str | None = None, moving_body: str | 
     relative to the paper task's reference frame (stud 0, compartment 0); the learned reference-frame
     constraints are then placed through the transfer task's own frame by the planner. A user's file
     (``path``) is taken as recorded for ``task`` itself."""
-    from tasks import demo_path, get_task
-
     p = Path(path) if path is not None else demo_path(task.name)
     rec = task if path is not None else get_task(task.demo_task)
     take = mocap_io.read(p, **read_kwargs)

@@ -22,8 +22,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import pybullet as pb
 
+from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_bytes
 from mocap_io.transforms import pose_from_pq, pq_from_pose, rotation_angle
 from tasks import build_scene

@@ -21,9 +21,9 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
 import numpy as np
-import pybullet as pb
 
-from mocap_io.transforms import make_pose, matrix_to_quat
+from pipeline.bullet import pb
+from mocap_io.transforms import axis_angle_matrices, make_pose, matrix_to_quat
 from robots.kinematics import IKConfig
 from tasks import build_scene, get_task
 from tasks.scene import object_radius
@@ -153,19 +153,7 @@ def _draw_axis_angles(rng: np.random.Generator, n: int, max_angle: float) -> tup
 def _rotations(u: np.ndarray, ang: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rotations by ang (n,) about unit axes u (n, 3) as matrices (n, 3, 3) and xyzw quaternions (n, 4)."""
     n = len(ang)
-    c, s = np.cos(ang), np.sin(ang)
-    # Rodrigues: R = c I + s [u]x + (1 - c) u u^T
-    R = (1.0 - c)[:, None, None] * (u[:, :, None] * u[:, None, :])
-    R[:, 0, 0] += c
-    R[:, 1, 1] += c
-    R[:, 2, 2] += c
-    su = s[:, None] * u
-    R[:, 0, 1] -= su[:, 2]
-    R[:, 1, 0] += su[:, 2]
-    R[:, 0, 2] += su[:, 1]
-    R[:, 2, 0] -= su[:, 1]
-    R[:, 1, 2] -= su[:, 0]
-    R[:, 2, 1] += su[:, 0]
+    R = axis_angle_matrices(u, ang)
     q = np.empty((n, 4))
     q[:, :3] = np.sin(0.5 * ang)[:, None] * u
     q[:, 3] = np.cos(0.5 * ang)

@@ -15,9 +15,10 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
 
+from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_bytes, atomic_write_json
+from mocap_io.transforms import wrap_to_pi
 from robots.kinematics import IKConfig
 from tasks import build_scene, get_task
 from tasks.reach import start_goal_configurations
@@ -75,11 +76,11 @@ def _ik_functions(task, robot, checker):
     def unwrap(q, ref):
         """Continuous joints moved by whole turns to lie within pi of ``ref`` (IK returns them in [-pi, pi])."""
         q = np.array(q, dtype=float)
-        q[cont] = ref[cont] + (q[cont] - ref[cont] + np.pi) % (2 * np.pi) - np.pi
+        q[cont] = ref[cont] + wrap_to_pi(q[cont] - ref[cont])
         return q
 
     def ik(T_world_tool, rng_, q_seed=None):
-        seed = None if q_seed is None else np.where(cont, (np.asarray(q_seed) + np.pi) % (2 * np.pi) - np.pi, q_seed)
+        seed = None if q_seed is None else np.where(cont, wrap_to_pi(np.asarray(q_seed)), q_seed)
         r = robot.ik(T_world_tool, rng_, q_seed=seed, cfg=ik_cfg)
         if not r.success:
             return None

@@ -3,21 +3,16 @@ from __future__ import annotations
 
 import io
 
-import numpy as np
+import matplotlib
 
-from mocap_io.atomic import atomic_write_bytes
-from .guiding import frame_coordinates
+matplotlib.use("Agg")  # headless: the plots are files
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from mocap_io.atomic import atomic_write_bytes  # noqa: E402
+from .guiding import frame_coordinates  # noqa: E402
 
 __all__ = ["plot_ratio", "plot_tsrs"]
-
-
-def _fig():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _save(fig, path) -> None:
@@ -29,7 +24,6 @@ def _save(fig, path) -> None:
 def plot_ratio(L, path, passage_time_s: float | None = None) -> None:
     """Raw feasible-sample ratio, TV-denoised ratio and staircase over demonstration time, with the
     segment boundaries (and the true passage time when known)."""
-    plt = _fig()
     fig, ax = plt.subplots(figsize=(9, 3.6))
     t = L.times_s
     ax.plot(t, L.ratios, ".", ms=3, color="0.55", label="feasible-sample ratio")
@@ -53,7 +47,6 @@ def plot_ratio(L, path, passage_time_s: float | None = None) -> None:
 def plot_tsrs(L, path) -> None:
     """The demonstrated path's coordinates in each guiding TSR's frame, with that TSR's position bounds
     shaded over its segment (like the paper's Fig. 5 b-c)."""
-    plt = _fig()
     bounded = [(seg, tsr) for seg, tsr in L.guiding_ref if tsr is not None]
     fig, axes = plt.subplots(3, 1, figsize=(9, 6.5), sharex=True)
     t = L.times_s

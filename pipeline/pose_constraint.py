@@ -7,6 +7,7 @@ unbounded. Roll and yaw ranges are the shortest arcs covering the angles on the 
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,8 +48,6 @@ def angle_arc(a: np.ndarray) -> tuple[float, float]:
 
 def euler_box(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(lo, hi) of roll, pitch, yaw of rotations (N, 3, 3); roll and yaw as shortest arcs."""
-    import warnings
-
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         e = Rotation.from_matrix(R).as_euler("xyz")

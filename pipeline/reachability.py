@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-import pybullet as pb
 
+from pipeline.bullet import pb
 from robots.kinematics import IKConfig
+from tasks import build_scene
 from .errors import ReachabilityError
 
 __all__ = ["tsr_reachability"]
@@ -17,8 +18,6 @@ def tsr_reachability(task, learned, rng: np.random.Generator, n_samples: int = 4
     passage most of a TSR's box collides, which is the planner's business) is free of collisions. With
     ``check_core``, raise :class:`ReachabilityError` when not one of the segment's demonstrated poses (its
     core) is reachable."""
-    from tasks import build_scene
-
     client = pb.connect(pb.DIRECT)
     try:
         scene = build_scene(task, client, with_robot=True, attach=False)

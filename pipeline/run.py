@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pybullet as pb
 
+from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_bytes, atomic_write_json, atomic_write_text
 from tasks import demo_path, get_task
 from .cache import LearnSettings, cached_learn

@@ -11,7 +11,11 @@ import os
 import tempfile
 from pathlib import Path
 
+import cv2
 import numpy as np
+
+from mocap_io.atomic import umask_mode
+from .errors import ExecutionError
 
 __all__ = ["FOURCC", "VideoWriter", "compose_frame", "montage", "read_video"]
 
@@ -23,8 +27,6 @@ class VideoWriter:
     (atomic: an interrupted run leaves no half-written video)."""
 
     def __init__(self, path, fps: float, size_wh: tuple[int, int]):
-        import cv2
-
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{self.path.stem}.", suffix=self.path.suffix, dir=self.path.parent)
@@ -34,20 +36,16 @@ class VideoWriter:
         self._w = cv2.VideoWriter(str(self._tmp), cv2.VideoWriter_fourcc(*FOURCC), float(fps), self.size)
         if not self._w.isOpened():
             self._tmp.unlink(missing_ok=True)
-            raise RuntimeError(f"{self.path}: OpenCV cannot open a {FOURCC} video writer")
+            raise ExecutionError(f"{self.path}: OpenCV cannot open a {FOURCC} video writer")
         self.n_frames = 0
 
     def write(self, rgb: np.ndarray) -> None:
-        import cv2
-
         if rgb.shape[1::-1] != self.size:
             raise ValueError(f"frame of {rgb.shape[1]}x{rgb.shape[0]} for a {self.size[0]}x{self.size[1]} video")
         self._w.write(cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR))
         self.n_frames += 1
 
     def close(self) -> Path:
-        from mocap_io.atomic import umask_mode
-
         self._w.release()
         os.chmod(self._tmp, umask_mode())  # mkstemp made it 0600; the other artefacts follow the umask
         os.replace(self._tmp, self.path)
@@ -61,8 +59,6 @@ class VideoWriter:
 def compose_frame(main: np.ndarray, inset: np.ndarray | None, text_lines=(), ghost_px: np.ndarray | None = None) -> np.ndarray:
     """The main view with the close-up inset (top right, framed), a ghost polyline (pixel coordinates) and
     text lines (top left)."""
-    import cv2
-
     img = main.copy()
     if ghost_px is not None and len(ghost_px) > 1:
         pts = np.round(ghost_px).astype(np.int32).reshape(-1, 1, 2)
@@ -81,8 +77,6 @@ def compose_frame(main: np.ndarray, inset: np.ndarray | None, text_lines=(), gho
 def _caption(img: np.ndarray, lines: list, x: int, y: int, scale: float, bottom: bool = False) -> None:
     """White text lines on a translucent dark box, its top-left corner at (x, y) (bottom-left with
     ``bottom``): readable on the light floor and on the dark robot alike."""
-    import cv2
-
     if not lines:
         return
     font, pad = cv2.FONT_HERSHEY_SIMPLEX, 5
@@ -112,8 +106,6 @@ def montage(frames: list[np.ndarray], cols: int = 3) -> np.ndarray:
 
 def read_video(path) -> list[np.ndarray]:
     """Decode a video back into RGB frames (for tests and checks)."""
-    import cv2
-
     cap = cv2.VideoCapture(str(path))
     out = []
     while True:

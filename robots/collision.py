@@ -19,8 +19,8 @@ from pathlib import Path
 from typing import Protocol, Sequence, runtime_checkable
 
 import numpy as np
-import pybullet as pb
 
+from pipeline.bullet import pb
 from mocap_io.transforms import pq_from_pose
 from pipeline.paths import user_cache_dir
 from .pr2 import PR2, R_ARM_JOINTS, R_GRIPPER_LINKS, pr2_urdf_path

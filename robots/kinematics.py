@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mocap_io.transforms import matrix_to_rotvec, rpy_to_matrix
+from mocap_io.transforms import axis_angle_matrices, matrix_to_rotvec, rpy_to_matrix, wrap_to_pi
 
 __all__ = ["JointSpec", "KinematicChain", "IKConfig", "IKResult", "chain_from_urdf", "urdf_root_link"]
 
@@ -43,16 +43,6 @@ def _origin(el) -> np.ndarray:
         T[:3, :3] = rpy_to_matrix(np.array(rpy))
         T[:3, 3] = xyz
     return T
-
-
-def _axis_rot(axis: np.ndarray, q: float) -> np.ndarray:
-    """Rodrigues rotation matrix about a unit axis."""
-    x, y, z = axis
-    c, s = np.cos(q), np.sin(q)
-    C = 1.0 - c
-    return np.array([[c + x * x * C, x * y * C - z * s, x * z * C + y * s],
-                     [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
-                     [z * x * C - y * s, z * y * C + x * s, c + z * z * C]])
 
 
 @dataclass(frozen=True)
@@ -117,7 +107,7 @@ class KinematicChain:
                 T = np.eye(4)
             elif j.type in ("revolute", "continuous"):
                 R = np.eye(4)
-                R[:3, :3] = _axis_rot(j.axis, self.fixed_values.get(j.name, 0.0))
+                R[:3, :3] = axis_angle_matrices(np.asarray(j.axis, dtype=float)[None], np.array([self.fixed_values.get(j.name, 0.0)]))[0]
                 T = T @ R
             elif j.type == "prismatic":
                 P = np.eye(4)
@@ -207,7 +197,7 @@ class KinematicChain:
         return rng.uniform(self.lower, self.upper)
 
     def clip(self, q: np.ndarray) -> np.ndarray:
-        q = np.where(self.continuous, (q + np.pi) % (2 * np.pi) - np.pi, q)
+        q = np.where(self.continuous, wrap_to_pi(q), q)
         return np.clip(q, self.lower, self.upper)
 
     def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:

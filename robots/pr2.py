@@ -6,16 +6,19 @@ chain parsed from the same URDF (see :mod:`robots.kinematics`), with the torso h
 """
 from __future__ import annotations
 
+import hashlib
 import importlib.metadata
 import logging
+import re
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
 
-from mocap_io.transforms import inv_pose, pq_from_pose
+from pipeline.bullet import pb
+from mocap_io.atomic import atomic_write_text
+from mocap_io.transforms import inv_pose, pose_from_pq, pq_from_pose
 from pipeline._quiet import c_stdout_silenced
 from pipeline.errors import IKError, ModelError
 from pipeline.paths import user_cache_dir
@@ -88,11 +91,6 @@ def _fix_stl_normals(src: Path, dst: Path) -> None:
 def pr2_render_urdf() -> Path:
     """A URDF for rendering: the installed one with its STL meshes replaced by normal-fixed copies in the
     user cache (``$XDG_CACHE_HOME/lfd_pr2/pr2_render``). Geometry is identical; made once."""
-    import hashlib
-    import re
-
-    from mocap_io.atomic import atomic_write_text
-
     src = pr2_urdf_path()
     text = src.read_text()
     tag = hashlib.sha256(text.encode()).hexdigest()[:12]
@@ -241,8 +239,6 @@ class PR2:
 
     def pybullet_tool_pose(self) -> np.ndarray:
         """``T_world_tool`` as PyBullet computes it for the current joint state (for cross-checks)."""
-        from mocap_io.transforms import pose_from_pq
-
         s = pb.getLinkState(self.body, self.tool_link, computeForwardKinematics=True, physicsClientId=self.client)
         return pose_from_pq(np.array(s[4]), np.array(s[5]))
 

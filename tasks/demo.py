@@ -19,7 +19,7 @@ import numpy as np
 
 from mocap_io.atomic import atomic_write_text
 from mocap_io import RigidBodyTrack, Take, TakeMetadata, write_motive
-from mocap_io.transforms import (axis_angle_matrix, make_pose, matrix_to_rotvec, pq_from_pose,
+from mocap_io.transforms import (axis_angle_matrix, make_pose, matrix_to_rotvec, pose_from_pq, pq_from_pose,
                                  rotvec_to_matrix, translation)
 from .catalog import PAPER_TASKS, get_task
 from .task import Task
@@ -350,7 +350,5 @@ def write_demo(task_name: str, out_dir: Path, seed: int | None = None, cfg: Demo
 def noiseless_path(truth: dict, which: str = "noiseless_path") -> tuple[np.ndarray, np.ndarray]:
     """(times (N,), T_ref_obj (N, 4, 4)) of a demo_truth.json's noiseless path (or ``"true_path"``: the
     hand's actual motion before marker noise)."""
-    from mocap_io.transforms import pose_from_pq
-
     arr = np.array(truth[which]["poses"])
     return np.array(truth["noiseless_path"]["times_s"]), pose_from_pq(arr[:, :3], arr[:, 3:])

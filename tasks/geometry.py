@@ -11,9 +11,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
 from scipy.spatial import ConvexHull
 
+from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_text
 from mocap_io.transforms import pq_from_pose
 from pipeline.paths import user_cache_dir

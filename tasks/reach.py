@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mocap_io.transforms import wrap_to_pi
+from robots.collision import PyBulletArmChecker
 from robots.kinematics import IKConfig
 from .scene import Scene
 
@@ -18,7 +20,7 @@ log = logging.getLogger(__name__)
 def joint_distance(q0: np.ndarray, q1: np.ndarray, continuous: np.ndarray) -> float:
     """Largest per-joint difference (rad), continuous joints compared modulo 2 pi."""
     d = np.asarray(q1) - np.asarray(q0)
-    d = np.where(continuous, (d + np.pi) % (2 * np.pi) - np.pi, d)
+    d = np.where(continuous, wrap_to_pi(d), d)
     return float(np.max(np.abs(d)))
 
 
@@ -76,8 +78,6 @@ def track_path(scene: Scene, T_world_obj: np.ndarray, q_start: np.ndarray, rng: 
     q_prev = np.asarray(q_start, dtype=float)
     steps = np.zeros(n)
     cont = robot.limits.continuous
-    from robots.collision import PyBulletArmChecker
-
     arm_only = PyBulletArmChecker(robot, scene.env, None, None, scene.penetration_tol_m, names=scene.names)
     collisions = 0
     for i in range(n):

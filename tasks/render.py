@@ -2,8 +2,8 @@
 from __future__ import annotations
 
 import numpy as np
-import pybullet as pb
 
+from pipeline.bullet import pb
 from .task import Camera
 
 __all__ = ["render", "project", "view_projection"]

@@ -5,9 +5,11 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
-import pybullet as pb
 
+from pipeline.bullet import pb
 from mocap_io.transforms import pq_from_pose
+from robots import PR2
+from robots.collision import PyBulletArmChecker
 from .catalog import CUP, HUB, NUT, SHELF, WHEEL
 from .geometry import Body, box, create_body
 from .task import Task
@@ -148,9 +150,6 @@ def build_scene(task: Task, client: int, with_robot: bool = False, attach: bool 
     scene = Scene(task=task, client=client, reference=ref, moving=moving, obstacles=obst, floor=floor, names=names,
                   penetration_tol_m=penetration_tol_m)
     if with_robot:
-        from robots import PR2
-        from robots.collision import PyBulletArmChecker
-
         robot = PR2.load(client, task.T_world_base, task.torso_height_m, for_rendering=for_rendering)
         robot.set_gripper(task.gripper_opening_m)
         scene.robot = robot

@@ -8,10 +8,11 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import pybullet as pb
 
+from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_bytes
 from .catalog import get_task
+from . import demo_truth_path
 from .demo import noiseless_path
 from .geometry import Body, create_body
 from .reach import start_goal_configurations
@@ -78,8 +79,6 @@ def task_picture(task_name: str, rng: np.random.Generator, width: int = 800, hei
         g = moving_body_geometry(task)
         ghost = create_body(client, Body(g.name + "_goal", g.pieces, (0.3, 0.85, 0.35, 1.0)), task.T_world_goal,
                             collision=False)
-        from . import demo_truth_path
-
         path = None
         T_mouth = task.T_world_start
         tp = demo_truth_path(task_name)

@@ -7,8 +7,8 @@ import platform
 import time
 
 import numpy as np
-import pybullet as pb
 
+from pipeline.bullet import pb
 from mocap_io.transforms import pq_from_pose
 from robots.kinematics import IKConfig
 from robots.pr2 import PR2

@@ -17,9 +17,9 @@ from dataclasses import replace
 from math import comb
 
 import numpy as np
-import pybullet as pb
 from scipy.optimize import minimize
 
+from pipeline.bullet import pb
 from mocap_io.transforms import matrix_to_quat
 from tasks import build_scene, demo_truth_path, get_task
 from ..demonstration import load_demonstration

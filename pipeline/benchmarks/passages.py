@@ -2,8 +2,8 @@
 from __future__ import annotations
 
 import numpy as np
-import pybullet as pb
 
+from pipeline.bullet import pb
 from mocap_io.transforms import axis_angle_matrix, make_pose
 from tasks.catalog import get_task
 from tasks.scene import Scene, build_scene

@@ -14,8 +14,8 @@ from pathlib import Path
 import time
 
 import numpy as np
-import pybullet as pb
 
+from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_text
 from tasks import build_scene, get_task
 from ..learning import load_learned

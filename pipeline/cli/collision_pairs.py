@@ -4,8 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 
-import pybullet as pb
-
+from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_text
 from robots import PR2
 from robots.collision import _DATA, self_collision_pairs

@@ -16,6 +16,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from mocap_io.transforms import wrap_to_pi
 from .edges import EdgeChecker, PlanStats
 from .problem import PlanningProblem, joint_delta, object_pose, unwrap_path
 from .projection import ProjectionConfig, project
@@ -110,7 +111,7 @@ class Tree:
                 self._arr = np.vstack([self._arr, np.array(self.Q[len(self._arr):])])
         d = self._arr - q
         if continuous is not None and np.any(continuous):
-            d[:, continuous] = (d[:, continuous] + np.pi) % (2 * np.pi) - np.pi
+            d[:, continuous] = wrap_to_pi(d[:, continuous])
         return int(np.argmin(np.sum(d ** 2, axis=1)))
 
     def path_to(self, i: int) -> list[np.ndarray]:

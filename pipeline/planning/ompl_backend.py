@@ -8,6 +8,7 @@ its own worker, seeded from the trial's seed.
 """
 from __future__ import annotations
 
+import importlib.util
 import logging
 import time
 
@@ -24,8 +25,6 @@ _seeded = False
 
 
 def ompl_available() -> bool:
-    import importlib.util
-
     return importlib.util.find_spec("ompl") is not None
 
 
@@ -33,6 +32,7 @@ def ompl_rrtconnect(problem: PlanningProblem, rng: np.random.Generator, cfg: CBi
     global _seeded
     if not ompl_available():
         return PlanResult(PlanStatus.FAILURE, None, 0.0, {}, "the ompl package is not installed (pip install ompl)")
+    # OMPL is imported here, on first use: it is optional and takes ~0.5 s to import
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou

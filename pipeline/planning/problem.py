@@ -6,6 +6,8 @@ from typing import Callable, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
+from mocap_io.transforms import wrap_to_pi
+
 __all__ = ["RobotModel", "CollisionChecker", "PlanningProblem", "object_pose", "joint_delta", "unwrap_path"]
 
 
@@ -71,7 +73,7 @@ def joint_delta(robot, q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
     d = np.asarray(q_to, dtype=float) - np.asarray(q_from, dtype=float)
     c = np.asarray(robot.continuous, dtype=bool)
     if np.any(c):
-        d[..., c] = (d[..., c] + np.pi) % (2 * np.pi) - np.pi
+        d[..., c] = wrap_to_pi(d[..., c])
     return d
 
 

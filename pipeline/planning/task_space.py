@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from mocap_io.transforms import matrix_to_rotvec, rotvec_to_matrix
-from .cbirrt import CBiRRTConfig, grow_goals
+from .cbirrt import CBiRRTConfig, Tree, grow_goals
 from .edges import EdgeChecker
 from .problem import PlanningProblem, joint_delta, unwrap_path
 from .projection import project
@@ -24,24 +24,21 @@ from .projection import project
 __all__ = ["PoseTree", "ts_extend", "connect_trees_ts"]
 
 
-class PoseTree:
-    """Configurations with parent links and their object poses (for task-space nearest neighbours)."""
+class PoseTree(Tree):
+    """A :class:`Tree` that also keeps each node's object pose (for task-space nearest neighbours)."""
 
     def __init__(self, problem: PlanningProblem, roots):
         self.problem = problem
-        self.Q, self.parent, self.P, self.R = [], [], [], []
+        self.P, self.R = [], []
         self._cache = None
-        for r in roots:
-            self.add(np.asarray(r, dtype=float), -1)
+        super().__init__(roots)
 
     def add(self, q, parent, T=None) -> int:
         if T is None:
             T = self.problem.robot.fk(q) @ self.problem.T_tool_object
-        self.Q.append(q)
-        self.parent.append(parent)
         self.P.append(T[:3, 3].copy())
         self.R.append(T[:3, :3].copy())
-        return len(self.Q) - 1
+        return super().add(q, parent)
 
     def pose(self, i) -> np.ndarray:
         T = np.eye(4)
@@ -66,16 +63,6 @@ class PoseTree:
 
     def nearest_q(self, q) -> int:
         return int(np.argmin(np.sum((np.array(self.Q) - q) ** 2, axis=1)))
-
-    def path_to(self, i):
-        out = []
-        while i != -1:
-            out.append(self.Q[i])
-            i = self.parent[i]
-        return out[::-1]
-
-    def __len__(self):
-        return len(self.Q)
 
 
 def _pose_error(T_from: np.ndarray, T_to: np.ndarray) -> np.ndarray:

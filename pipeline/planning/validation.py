@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mocap_io.transforms import rotation_angle
 from .problem import PlanningProblem, object_pose
 
 __all__ = ["lever_arms", "motion_bounds", "edge_steps", "ValidationReport", "validate_path"]
@@ -101,8 +102,6 @@ def validate_path(problem: PlanningProblem, path: np.ndarray, constraints=None, 
 
     def pose_err(qa, qb):
         Ta, Tb = object_pose(problem, qa), object_pose(problem, qb)
-        from mocap_io.transforms import rotation_angle
-
         return np.linalg.norm(Ta[:3, 3] - Tb[:3, 3]), float(rotation_angle(Ta[:3, :3].T @ Tb[:3, :3]))
 
     dp, dr = pose_err(path[0], problem.q_start)

@@ -10,8 +10,7 @@ import io
 from pathlib import Path
 import sys
 
-import pybullet as pb
-
+from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_text
 from pipeline.benchmarks.paper import git_commit
 from pipeline.learning import load_learned
