@@ -42,11 +42,14 @@ class ExecConfig:
     """Physics, control, success thresholds and video settings."""
 
     physics_hz: float = 240.0
+    # the arm follows the trajectory in position control with these PyBullet motor gains
     position_gain: float = 0.6
     velocity_gain: float = 1.0
+    # held at the goal this long after the trajectory, then (tasks that let go) standing by after the release
     settle_s: float = 0.5
     release_settle_s: float = 1.5
-    grasp_max_force_n: float = 2000.0
+    grasp_max_force_n: float = 2000.0  # the fixed grasp constraint's strength
+    # success: the object within these of the goal when the settling ends, and at rest after a release
     goal_tol_m: float = 0.002
     goal_tol_deg: float = 2.0
     rest_tol_m: float = 0.005

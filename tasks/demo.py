@@ -152,15 +152,10 @@ class SyntheticDemo:
     truth: dict
 
 
-def synthesize_demo(task_name: str, seed: int, cfg: DemoConfig = DemoConfig()) -> SyntheticDemo:
-    """Synthesise the demonstration of a paper task (``remove_nut``, ...) with ``seed``."""
-    task = get_task(task_name)
-    if not task.is_paper_task:
-        raise ValueError(f"{task_name} is a transfer task: it learns from {task.demo_task}'s demonstration")
-    rng = np.random.default_rng(seed)
-    dt = 1.0 / cfg.rate_hz
+def _noiseless_path(task, cfg: DemoConfig, rng: np.random.Generator):
+    """The scripted path: idle, the moves (strokes with pauses between them), idle. Returns the poses
+    (n, 4, 4) in the reference frame, the engaged spans and the frame where each move ends."""
     moves = _script(task)
-    # ---- the noiseless path: idle, moves (strokes + pauses), idle
     T_cur = demo_start(task)
     poses = [T_cur[None]]
     engaged_spans, phase_marks = [], []
@@ -196,12 +191,12 @@ def synthesize_demo(task_name: str, seed: int, cfg: DemoConfig = DemoConfig()) -
         T_cur = mv.T_ref_target
     n_idle = int(rng.uniform(*cfg.idle_s) * cfg.rate_hz)
     poses.append(np.repeat(T_cur[None], n_idle, axis=0))
-    path = np.concatenate(poses)
-    n = len(path)
-    t = np.arange(n) * dt
+    return np.concatenate(poses), engaged_spans, phase_marks
 
-    # ---- the hand: tremor and drift (in the reference frame), slight-collision episodes
-    rel = np.repeat(np.eye(4)[None], n, axis=0)
+
+def _tremor_and_drift(t: np.ndarray, cfg: DemoConfig, rng: np.random.Generator):
+    """The hand's tremor (position and rotation) and its slow drift (position), in the reference frame."""
+    n = len(t)
     dp = np.zeros((n, 3))
     dr = np.zeros((n, 3))
     for _ in range(3):
@@ -218,7 +213,14 @@ def synthesize_demo(task_name: str, seed: int, cfg: DemoConfig = DemoConfig()) -
     walk = np.stack([np.convolve(np.pad(walk[:, i], k, mode="edge"), kern, "valid") for i in range(3)], axis=1)
     walk -= walk.mean(axis=0)
     walk *= cfg.drift_pos_m / max(np.abs(walk).max(), 1e-12)
-    dp += walk
+    return dp + walk, dr
+
+
+def _collision_episodes(task, path: np.ndarray, t: np.ndarray, engaged_spans, dp: np.ndarray, cfg: DemoConfig,
+                        rng: np.random.Generator):
+    """Slight-collision episodes in the last engaged span: the object pressed against the passage's wall
+    for a moment (added to ``dp`` in place). Returns the episodes (for the truth file) and their frames."""
+    n = len(path)
     episodes, pushed = [], []
     axis = task.passage.axis
     for (a, b) in engaged_spans:
@@ -244,8 +246,12 @@ def synthesize_demo(task_name: str, seed: int, cfg: DemoConfig = DemoConfig()) -
             dp[lo:hi] += (amp * win[lo - (c - half):hi - (c - half)])[:, None] * direction
             episodes.append({"time_s": float(t[c]), "offset_m": float(amp)})
             pushed.append(c)
-    # a carried object sways slowly about every axis while the hand moves it, growing with the distance
-    # beyond the passage mouth (none inside the passage or at rest)
+    return episodes, pushed
+
+
+def _wobble(task, path: np.ndarray, t: np.ndarray, dr: np.ndarray, cfg: DemoConfig, rng: np.random.Generator) -> None:
+    """A carried object sways slowly about every axis while the hand moves it, growing with the distance
+    beyond the passage mouth (none inside the passage or at rest); added to ``dr`` in place."""
     beyond = task.passage.free_side * (path[:, task.passage.axis, 3] - task.passage.value_m)
     near = np.clip(beyond / cfg.wobble_distance_m, 0.0, 1.0)
     speed = np.r_[0.0, np.linalg.norm(np.diff(path[:, :3, 3], axis=0), axis=1)] * cfg.rate_hz
@@ -255,12 +261,31 @@ def synthesize_demo(task_name: str, seed: int, cfg: DemoConfig = DemoConfig()) -
     for k in range(3):
         f = rng.uniform(*cfg.wobble_hz)
         dr[:, k] += ramp * cfg.wobble_rot_rad * np.sin(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
-    for i in range(n):
-        rel[i] = make_pose(rotvec_to_matrix(dr[i]), dp[i])
-    T_ref_obj_true = np.einsum("nij,njk->nik", path, rel)
-    T_ref_obj_true[:, :3, 3] = path[:, :3, 3] + dp  # translation offsets in the reference frame
 
-    # ---- the mocap world: Z-up "lab" frame placed arbitrarily; written Y-up by write_motive
+
+def _occlusion_gaps(n: int, pushed: list, cfg: DemoConfig, rng: np.random.Generator):
+    """Tracking gaps of the moving body, apart from each other and from the collision episodes (the
+    demonstration must show them). Returns its valid mask (n,) and the gaps as (start, length)."""
+    valid = np.ones(n, dtype=bool)
+    gaps = []
+    for _ in range(int(rng.integers(cfg.n_gaps[0], cfg.n_gaps[1] + 1))):
+        L = int(rng.integers(cfg.gap_frames[0], cfg.gap_frames[1] + 1))
+        for _try in range(50):  # separate gaps (merged ones would be longer than a real occlusion here)
+            s0 = int(rng.integers(int(0.05 * n), n - L - int(0.05 * n)))
+            if valid[max(0, s0 - 10):s0 + L + 10].all() and not any(s0 - 10 <= c < s0 + L + 10 for c in pushed):
+                break
+        else:
+            continue
+        valid[s0:s0 + L] = False
+        gaps.append((s0, L))
+    return valid, gaps
+
+
+def _mocap_take(task, task_name: str, T_ref_obj_true: np.ndarray, t: np.ndarray, pushed: list, cfg: DemoConfig,
+                rng: np.random.Generator):
+    """The Motive take a capture would give: a Z-up lab frame placed at random (written Y-up by
+    write_motive), marker noise, occlusion gaps. Returns the take, ``T_lab_refbody`` and the gaps."""
+    n = len(t)
     yaw = rng.uniform(-np.pi, np.pi)
     T_lab_sim = make_pose(axis_angle_matrix([0, 0, 1], yaw), [rng.uniform(-2, 2), rng.uniform(-2, 2), 0.0])
     T_lab_refbody = T_lab_sim @ task.T_world_refbody
@@ -276,19 +301,7 @@ def synthesize_demo(task_name: str, seed: int, cfg: DemoConfig = DemoConfig()) -
 
     P_obj, Q_obj = measured(T_lab_obj)
     P_ref, Q_ref = measured(np.repeat(T_lab_refbody[None], n, axis=0))
-    valid_obj = np.ones(n, dtype=bool)
-    gaps = []
-    for _ in range(int(rng.integers(cfg.n_gaps[0], cfg.n_gaps[1] + 1))):
-        L = int(rng.integers(cfg.gap_frames[0], cfg.gap_frames[1] + 1))
-        for _try in range(50):  # separate gaps (merged ones would be longer than a real occlusion here)
-            s0 = int(rng.integers(int(0.05 * n), n - L - int(0.05 * n)))
-            # ... that leave the slight-collision episodes visible (the demonstration must contain them)
-            if valid_obj[max(0, s0 - 10):s0 + L + 10].all() and not any(s0 - 10 <= c < s0 + L + 10 for c in pushed):
-                break
-        else:
-            continue
-        valid_obj[s0:s0 + L] = False
-        gaps.append((s0, L))
+    valid_obj, gaps = _occlusion_gaps(n, pushed, cfg, rng)
     valid_ref = np.ones(n, dtype=bool)
     s0 = int(rng.integers(n // 4, 3 * n // 4))
     valid_ref[s0:s0 + int(rng.integers(5, 12))] = False
@@ -303,14 +316,40 @@ def synthesize_demo(task_name: str, seed: int, cfg: DemoConfig = DemoConfig()) -
     take = Take(bodies=bodies, metadata=TakeMetadata(format="motive", version="1.23", take_name=f"{task_name} demo",
                                                      capture_rate_hz=cfg.rate_hz, export_rate_hz=cfg.rate_hz,
                                                      units="mm", up_axis="y"))
+    return take, T_lab_refbody, gaps
+
+
+def _pose_rows(T: np.ndarray) -> list:
+    return [np.r_[pq_from_pose(X)[0], pq_from_pose(X)[1]].round(7).tolist() for X in T]
+
+
+def synthesize_demo(task_name: str, seed: int, cfg: DemoConfig = DemoConfig()) -> SyntheticDemo:
+    """Synthesise the demonstration of a paper task (``remove_nut``, ...) with ``seed``: the scripted path,
+    the hand's tremor, drift, slight collisions and sway, then the capture (lab frame, noise, gaps)."""
+    task = get_task(task_name)
+    if not task.is_paper_task:
+        raise ValueError(f"{task_name} is a transfer task: it learns from {task.demo_task}'s demonstration")
+    rng = np.random.default_rng(seed)
+    dt = 1.0 / cfg.rate_hz
+    path, engaged_spans, phase_marks = _noiseless_path(task, cfg, rng)
+    n = len(path)
+    t = np.arange(n) * dt
+    dp, dr = _tremor_and_drift(t, cfg, rng)
+    episodes, pushed = _collision_episodes(task, path, t, engaged_spans, dp, cfg, rng)
+    _wobble(task, path, t, dr, cfg, rng)
+    rel = np.repeat(np.eye(4)[None], n, axis=0)
+    for i in range(n):
+        rel[i] = make_pose(rotvec_to_matrix(dr[i]), dp[i])
+    T_ref_obj_true = np.einsum("nij,njk->nik", path, rel)
+    T_ref_obj_true[:, :3, 3] = path[:, :3, 3] + dp  # translation offsets in the reference frame
+    take, T_lab_refbody, gaps = _mocap_take(task, task_name, T_ref_obj_true, t, pushed, cfg, rng)
     # ---- ground truth
     free = task.passage.is_free(path)
     flips = np.flatnonzero(free[1:] != free[:-1])
     if len(flips) != 1:
         raise RuntimeError(f"{task_name}: the noiseless path crosses the passage mouth {len(flips)} times")
-    passage_time = float(t[flips[0]] + dt / 2)
     truth = {
-        "task": task_name, "seed": int(seed), "rate_hz": cfg.rate_hz, "passage_time_s": passage_time,
+        "task": task_name, "seed": int(seed), "rate_hz": cfg.rate_hz, "passage_time_s": float(t[flips[0]] + dt / 2),
         "passage": {"axis": task.passage.axis, "value_m": task.passage.value_m, "free_side": task.passage.free_side,
                     "crossing": "leaves" if free[-1] else "enters"},
         "moving_body": task.mocap_moving_name, "reference_body": task.mocap_reference_name,
@@ -320,10 +359,9 @@ def synthesize_demo(task_name: str, seed: int, cfg: DemoConfig = DemoConfig()) -
         "engaged_spans_s": [[float(t[a]), float(t[min(b, n - 1)])] for a, b in engaged_spans],
         "collision_episodes": episodes, "occlusion_gaps_frames": [[int(a), int(b)] for a, b in gaps],
         "noiseless_path": {"times_s": t.tolist(), "columns": "x y z qx qy qz qw (reference frame, metres)",
-                           "poses": [np.r_[pq_from_pose(T)[0], pq_from_pose(T)[1]].round(7).tolist() for T in path]},
+                           "poses": _pose_rows(path)},
         "true_path": {"columns": "x y z qx qy qz qw: the hand's motion (with tremor, drift, wobble, pushes), "
-                                 "before marker noise", "times_s": "as noiseless_path",
-                      "poses": [np.r_[pq_from_pose(T)[0], pq_from_pose(T)[1]].round(7).tolist() for T in T_ref_obj_true]},
+                                 "before marker noise", "times_s": "as noiseless_path", "poses": _pose_rows(T_ref_obj_true)},
     }
     return SyntheticDemo(take=take, truth=truth)
 

@@ -240,42 +240,66 @@ def guided_cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRR
         budget *= 2
 
 
+def _final_stage_goals(problem: PlanningProblem, edges: EdgeChecker, stage, pose: tuple, cfg: CBiRRTConfig,
+                       q_from: np.ndarray, rng: np.random.Generator):
+    """The last stage's constraints, goal configurations and goal sampler, or a reason why no path can
+    reach the goal: (cons, goals, sampler, reason)."""
+    tol = problem.constraint_tol
+    cons = stage.cons
+    if pose and problem.q_goals:
+        d = max(c.distance(object_pose(problem, problem.q_goals[0])) for c in pose)
+        if d > tol:
+            return cons, [], None, (f"the task's goal pose violates the learned pose constraint by {d:.3f} (m + rad): "
+                                    f"no path can keep the constraint to the goal; give the goal the orientation "
+                                    f"freedom the demo showed")
+    goals = [g for g in problem.q_goals if all(c.distance(object_pose(problem, g)) <= tol for c in cons)]
+    if not goals and len(cons) > len(pose):
+        log.warning("%s: no goal configuration lies in the last guiding TSR; the last stage keeps only the "
+                    "pose constraint", problem.name)
+        cons = pose
+        goals = [g for g in problem.q_goals if all(c.distance(object_pose(problem, g)) <= tol for c in cons)]
+    goal_sampler = _final_goal_sampler(problem, edges, cons, cfg) if problem.sample_goal else None
+    if stage.region is not None and cfg.task_space_in_tsr:
+        # a passage leads to the goal: the goal tree must hold the arm's posture of the stage's start (the
+        # same branch of its self-motion), or the trees meet in pose and cannot join without a null-space
+        # swing of the arm with the object in the passage
+        g = _goal_like(problem, edges, cons, q_from, rng)
+        if g is not None:
+            goals = [g] + goals
+    if not goals and goal_sampler is None:
+        return cons, goals, None, f"{stage.name}: no goal configuration satisfies the constraints"
+    return cons, goals, goal_sampler, ""
+
+
+def _stage_demo_poses(problem: PlanningProblem, stage, cfg: CBiRRTConfig):
+    """The segment's demonstrated poses with the end of the one before (the aligned approach to a passage)
+    and the start of the next, as task-space sampling targets; None when not used."""
+    if not (cfg.demo_sample_prob > 0 and problem.guiding_poses):
+        return None
+    gp, k = problem.guiding_poses, stage.segment
+    parts = [gp[k]]
+    if k > 0 and len(gp[k - 1]):
+        parts.insert(0, gp[k - 1][-max(1, len(gp[k - 1]) // 3):])
+    if stage.target is not None and k + 1 < len(gp) and len(gp[k + 1]):
+        parts.append(gp[k + 1][:max(1, len(gp[k + 1]) // 3)])
+    return np.concatenate(parts)
+
+
 def _chain_attempt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRRTConfig, stages, pose: tuple,
                    edges: EdgeChecker, base, stats: PlanStats, t0: float, deadline: float):
     """One pass through the chain from the start; returns (result, whether a new attempt may succeed)."""
-    tol = problem.constraint_tol
     full: list = []
     edge_cons: list = []
     stage_info = []
     current = [np.asarray(problem.q_start, dtype=float)]
     for si, stage in enumerate(stages):
-        cons = stage.cons
         last = si == len(stages) - 1
         if last:
-            if pose and problem.q_goals:
-                d = max(c.distance(object_pose(problem, problem.q_goals[0])) for c in pose)
-                if d > tol:
-                    return _fail(t0, stats, stage_info, f"the task's goal pose violates the learned pose constraint "
-                                                        f"by {d:.3f} (m + rad): no path can keep the constraint to the "
-                                                        f"goal; give the goal the orientation freedom the demo showed"), False
-            goals = [g for g in problem.q_goals if all(c.distance(object_pose(problem, g)) <= tol for c in cons)]
-            if not goals and len(cons) > len(pose):
-                log.warning("%s: no goal configuration lies in the last guiding TSR; the last stage keeps only the "
-                            "pose constraint", problem.name)
-                cons = pose
-                goals = [g for g in problem.q_goals if all(c.distance(object_pose(problem, g)) <= tol for c in cons)]
-            goal_sampler = _final_goal_sampler(problem, edges, cons, cfg) if problem.sample_goal else None
-            if stage.region is not None and cfg.task_space_in_tsr:
-                # a passage leads to the goal: the goal tree must hold the arm's posture of the stage's start
-                # (the same branch of its self-motion), or the trees meet in pose and cannot join without a
-                # null-space swing of the arm with the object in the passage
-                g = _goal_like(problem, edges, cons, current[0], rng)
-                if g is not None:
-                    goals = [g] + goals
-            if not goals and goal_sampler is None:
-                return _fail(t0, stats, stage_info, f"{stage.name}: no goal configuration satisfies the constraints"), False
+            cons, goals, goal_sampler, why = _final_stage_goals(problem, edges, stage, pose, cfg, current[0], rng)
+            if why:
+                return _fail(t0, stats, stage_info, why), False
         else:
-            goals = []
+            cons, goals = stage.cons, []
             if problem.ik is None:
                 raise ValueError("guided planning needs problem.ik to sample the next guiding TSR")
             goal_sampler = _region_sampler(problem, edges, stage.target, stage.prefer, cons, cfg,
@@ -286,22 +310,12 @@ def _chain_attempt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiR
         ts = time.perf_counter()
         in_ts = stage.region is not None and cons is not pose and cfg.task_space_in_tsr
         if in_ts:
-            demo = None
-            if cfg.demo_sample_prob > 0 and problem.guiding_poses:
-                # the segment's demonstrated poses with the end of the one before (the aligned approach to a
-                # passage) and the start of the next
-                gp, k = problem.guiding_poses, stage.segment
-                parts = [gp[k]]
-                if k > 0 and len(gp[k - 1]):
-                    parts.insert(0, gp[k - 1][-max(1, len(gp[k - 1]) // 3):])
-                if stage.target is not None and k + 1 < len(gp) and len(gp[k + 1]):
-                    parts.append(gp[k + 1][:max(1, len(gp[k + 1]) // 3)])
-                demo = np.concatenate(parts)
             R_pref = None
             if stage.toward_goal and problem.q_goals:
                 R_pref = object_pose(problem, problem.q_goals[0])[:3, :3]
             path, info = connect_trees_ts(problem, edges, current, goals, cons, stage.region, cfg, rng, deadline,
-                                          goal_sampler, demo_poses=demo, R_pref=R_pref)
+                                          goal_sampler, demo_poses=_stage_demo_poses(problem, stage, cfg),
+                                          R_pref=R_pref)
         else:
             path, info = connect_trees(problem, edges, current, goals, cons, cfg, rng, deadline, base, goal_sampler)
         info = {"stage": stage.name, **info, "time_s": round(time.perf_counter() - ts, 3)}
@@ -322,7 +336,8 @@ def _chain_attempt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiR
         edge_cons.extend([cons] * (len(path) - 1))
         current = [path[-1]]
     st = {"stages": stage_info, "iterations": sum(s["iterations"] for s in stage_info), **stats.to_dict()}
-    return PlanResult(PlanStatus.SUCCESS, np.array(full), time.perf_counter() - t0, st, edge_constraints=tuple(edge_cons)), False
+    return PlanResult(PlanStatus.SUCCESS, np.array(full), time.perf_counter() - t0, st,
+                      edge_constraints=tuple(edge_cons)), False
 
 
 def _entry_poses(problem: PlanningProblem, stage: Stage, share: float = 0.3):
