@@ -12,6 +12,7 @@ import fcntl
 import hashlib
 import json
 import logging
+import threading
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -33,6 +34,9 @@ VERSION = "0.1.0"
 #: where learning starts: every project file these import (directly or not) is part of the cache key
 _LEARNING_ENTRIES = ("pipeline.learning", "pipeline.demonstration", "tasks")
 _ROOT = Path(__file__).resolve().parents[1]
+#: ``ast.parse`` is not thread-safe in CPython 3.11 ("AST constructor recursion depth mismatch" when two
+#: threads parse at once): the source walk runs under this lock
+_HASH_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -69,8 +73,9 @@ def code_hash(root: Path | None = None) -> str:
     """The content of every source file learning can run (the mocap readers, tasks and robots included)
     and of the robot data files: a change to any of them invalidates the cached constraints."""
     root = _ROOT if root is None else Path(root)
-    files = import_closure(_LEARNING_ENTRIES, root) + sorted((root / "robots" / "data").glob("*"))
-    return content_hash(files, root)
+    with _HASH_LOCK:
+        files = import_closure(_LEARNING_ENTRIES, root) + sorted((root / "robots" / "data").glob("*"))
+        return content_hash(files, root)
 
 
 def cache_key(demo_file: Path, task_name: str, settings: LearnSettings) -> str:

@@ -1,4 +1,4 @@
-"""Retiming a validated joint path into a trajectory (the execution issue, section 1).
+"""Retiming a validated joint path into a trajectory.
 
 - ``toppra`` (default): TOPP-RA (Pham & Pham 2018) with joint velocity limits (the URDF's, scaled) and
   acceleration limits, ``ParametrizeConstAccel`` output, on a cubic spline through the path densified

@@ -47,7 +47,8 @@ def _origin(el) -> np.ndarray:
 
 @dataclass(frozen=True)
 class IKConfig:
-    """Damped-least-squares IK with random restarts. Tolerances: success criterion of the PR2 issue."""
+    """Damped-least-squares IK with random restarts. Success: within ``pos_tol_m`` and ``rot_tol_rad`` of
+    the target, inside the joint limits."""
 
     pos_tol_m: float = 1e-3
     rot_tol_rad: float = 1e-2

@@ -54,7 +54,7 @@ class Move:
 
 @dataclass(frozen=True)
 class DemoConfig:
-    """Realism parameters (units in the names). Defaults follow the issue: tremor 8-12 Hz and sub-mm,
+    """Realism parameters (units in the names). Defaults: tremor 8-12 Hz and sub-mm,
     marker noise ~0.3 mm / ~0.2 deg, gaps of 3-30 frames."""
 
     rate_hz: float = 120.0

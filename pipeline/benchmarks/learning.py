@@ -1,4 +1,4 @@
-"""Learning benchmark (the learning issue's section 8): per task, segments vs the true passage time,
+"""Learning benchmark: per task, segments vs the true passage time,
 learning time, exploration throughput against the raw cost of its object checks measured in the same run;
 and the segmentation algorithms against baselines measured side by side.
 

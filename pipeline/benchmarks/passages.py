@@ -10,7 +10,7 @@ from tasks.scene import Scene, build_scene
 
 __all__ = ["perturbation_collision_rate", "passage_report", "PASSAGE_CHECKS"]
 
-#: (task, max translation m, max rotation rad, required collision rate) from the world issue
+#: (task, max translation m, max rotation rad, required collision rate) the passage checks
 PASSAGE_CHECKS = (("remove_nut", 0.01, np.radians(5), 0.90), ("unhang_tire", 0.01, np.radians(5), 0.90),
                   ("retrieve_cup", 0.02, np.radians(10), 0.50))
 
@@ -28,7 +28,7 @@ def perturbation_collision_rate(scene: Scene, T_world_obj: np.ndarray, max_t_m: 
 
 
 def passage_report(n: int = 2000, seed: int = 0) -> list[dict]:
-    """The issue's passage test at the seated pose of each passage, with ``n`` perturbations."""
+    """The passage test at the seated pose of each passage, with ``n`` perturbations."""
     rng = np.random.default_rng(seed)
     out = []
     for name, mt, mr, need in PASSAGE_CHECKS:

@@ -1,4 +1,4 @@
-"""Tables and plot of the benchmark (the benchmark issue, section 2), in the paper's layout, with the
+"""Tables and plot of the benchmark, in the paper's layout, with the
 paper's numbers beside ours where the paper gives them.
 
 The paper's Tables 1-2 report, per task, the success count out of 50 and the planning time of four
@@ -28,7 +28,7 @@ __all__ = ["summary_frame", "table1", "table2", "transfer_table", "plot_times", 
 
 PAPER_TASKS = ("unhang_tire", "hang_tire", "remove_nut", "insert_nut", "retrieve_cup")
 TRANSFER_TASKS = ("remove_nut_obstacle", "insert_nut_lower_right", "retrieve_cup_obstacle")
-#: Section 5.3 (from the issue): mean +- std planning time of the method on the transfer tasks
+#: Section 5.3: mean +- std planning time of the method on the transfer tasks
 PAPER_TRANSFER_S = {"remove_nut_obstacle": (5.01, 2.07), "insert_nut_lower_right": (3.29, 2.31),
                     "retrieve_cup_obstacle": (4.20, 1.80)}
 COLUMNS = (("cbirrt", "(1) CBiRRT"), ("cbirrt-bridge", "(2) bridge test"), ("cbirrt-guiding", "(3) guiding"),

@@ -4,7 +4,7 @@ Conservative advancement (the idea of Schwarzer, Saha & Latombe 2005, simplified
 along a straight joint-space edge, a step that moves no point of the arm or of the held object by more than
 its current distance to the environment cannot reach the environment. Steps are that distance, at most
 ``coarse_m`` (which also bounds the resolution of the self-collision checks: the clearance query covers the
-environment only) and at least a quarter of the resolution (half the tightest clearance, the issue's
+environment only) and at least a quarter of the resolution (half the tightest clearance, the
 requirement), so no point moves more than the resolution between two checks, and far less in contact.
 Every step ends with the full collision check (self, arm-environment, object-environment, object-robot).
 """

@@ -1,4 +1,4 @@
-"""Independent path validation and edge resolution (the planning issue, section 3).
+"""Independent path validation and edge resolution.
 
 Between two checked configurations no point of the held object may move more than half the tightest
 clearance. A per-joint lever-arm bound gives the number of checks: joint i turning by dq_i moves any object

@@ -1,4 +1,4 @@
-"""End-to-end benchmark (execution issue): run_task for tasks x seeds (no video), rows to a CSV as runs
+"""End-to-end benchmark: run_task for tasks x seeds (no video), rows to a CSV as runs
 finish (resumable), plus the retimed durations of toppra vs ruckig on the same paths."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Planning benchmark: tasks x methods x seeds (planning issue, section 4). Rows go to --out CSV as trials
+"""Planning benchmark: tasks x methods x seeds. Rows go to --out CSV as trials
 finish (re-running skips finished trials); a JSON summary is written beside it."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The benchmark's machinery (the benchmark issue, section 3): a tiny configuration on a LocalCluster, the
+"""The benchmark's machinery: a tiny configuration on a LocalCluster, the
 resume logic after a kill, and a real `dask scheduler` + `dask worker` on 127.0.0.1 through --scheduler."""
 import os
 import signal
@@ -11,7 +11,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 LEARNED = ROOT / "results" / "planning" / "learned"
 SCRIPT = [sys.executable, str(ROOT / "scripts" / "benchmark.py")]
 TINY = ["--tasks", "retrieve_cup", "--timeout-s", "30", "--learned", str(LEARNED)]
@@ -119,12 +119,14 @@ def test_runs_through_a_running_scheduler(tmp_path):
                 os.killpg(p.pid, signal.SIGKILL)
 
 
-def test_bad_arguments_exit_2_with_one_line(tmp_path):
-    r = subprocess.run(SCRIPT + ["--tasks", "no_such_task", "--out", str(tmp_path)], env=_env(), capture_output=True,
-                       text=True, timeout=120)
-    assert r.returncode == 2 and "unknown task 'no_such_task'" in r.stderr
+def test_bad_arguments_exit_2_with_one_line(tmp_path, capsys):
+    from pipeline.benchmarks.cli.benchmark import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["--tasks", "no_such_task", "--out", str(tmp_path)])
+    assert e.value.code == 2 and "unknown task 'no_such_task'" in capsys.readouterr().err
     (tmp_path / "trials.parquet").write_text("not parquet")
-    r = subprocess.run(SCRIPT + TINY + ["--trials", "1", "--out", str(tmp_path)], env=_env(), capture_output=True,
-                       text=True, timeout=120)
-    assert r.returncode == 2 and "cannot be read" in r.stderr
+    assert main(TINY + ["--trials", "1", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "cannot be read" in err and [ln for ln in err.splitlines() if ln.startswith("error:")] == [err.strip()]
     assert (tmp_path / "trials.parquet").read_text() == "not parquet"  # never overwritten

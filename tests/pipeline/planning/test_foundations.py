@@ -2,7 +2,7 @@
 import numpy as np
 
 from mocap_io.transforms import make_pose
-from pipeline.planning import PlanningProblem, edge_steps, object_pose, project, validate_path
+from pipeline.planning import CBiRRTConfig, PlanningProblem, edge_steps, object_pose, project, validate_path
 from pipeline.tsr import TSR
 
 
@@ -231,3 +231,25 @@ def test_task_space_join_prefers_a_node_in_the_same_arm_posture():
     assert tree.nearest_pose(T, 0.02) == 1
     assert tree.nearest_pose(T, 0.02, q_join, 0.02) == 0
     assert tree.nearest_pose(T, 0.02, _elbow_configs(arm, 0.801, 0.1, 0.3)[1], 0.02) == 1
+
+
+def test_ompl_rrtconnect_plans_on_the_analytic_arm():
+    """OMPL's RRTConnect behind the same problem: the same checker and edge checking, start and goal kept,
+    and the path validates independently."""
+    from pipeline.planning import plan
+    from pipeline.planning.ompl_backend import ompl_available
+
+    if not ompl_available():
+        import pytest
+
+        pytest.skip("the ompl package is not installed")
+    p0 = problem(np.zeros(3), np.zeros(3))
+    qa = ik_to(p0, (0.6, 0.2), np.array([0.3, 0.4, 0.2]))
+    qb = ik_to(p0, (0.5, -0.3), np.array([-0.4, -0.3, 0.1]))
+    prob = problem(qa, qb)
+    res = plan(prob, "ompl-rrtconnect", CBiRRTConfig(step_rad=0.05, timeout_s=20), rng=np.random.default_rng(0))
+    assert res.status == "success", res.reason
+    assert res.method == "ompl-rrtconnect" and res.stats["validation"]["ok"]
+    assert np.allclose(res.path[0], qa) and np.allclose(res.path[-1], qb)
+    assert len(res.edge_constraints) == len(res.path) - 1 and all(c == () for c in res.edge_constraints)
+    assert validate_path(prob, res.path).ok

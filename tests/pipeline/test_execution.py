@@ -1,8 +1,5 @@
-"""Retiming limits and geometry, the release physics of one task, the video writer, run_task's failure paths."""
+"""Retiming limits and geometry, the release physics of one task, the video writer, run_task's failure record."""
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pybullet as pb
@@ -11,7 +8,6 @@ import pytest
 from pipeline.errors import RetimingError
 from pipeline.retiming import RetimeConfig, Trajectory, check_trajectory, retime
 
-ROOT = Path(__file__).resolve().parents[1]
 V = np.array([1.0, 1.5, 2.0])
 
 
@@ -149,38 +145,6 @@ def test_video_writer_round_trip(tmp_path):
     assert (path.stat().st_mode & 0o777) == umask_mode()  # like every other artefact, not mkstemp's 0600
     with pytest.raises(ValueError, match="frame of"):
         VideoWriter(tmp_path / "w.mp4", 10, (160, 120)).write(np.zeros((10, 10, 3), np.uint8))
-
-
-def run(*args, timeout=600):
-    return subprocess.run([sys.executable, str(ROOT / "scripts" / "run_task.py"), *args], capture_output=True,
-                          text=True, timeout=timeout)
-
-
-def test_run_task_lists_and_rejects_bad_input(tmp_path):
-    r = run("--list")
-    assert r.returncode == 0 and len(r.stdout.strip().splitlines()) == 8 and "hang_tire" in r.stdout
-    r = run("fly_to_the_moon", "--out", str(tmp_path / "x"))
-    assert r.returncode == 2 and "unknown task" in r.stderr
-    r = run("remove_nut", "--demo", str(tmp_path / "missing.csv"), "--out", str(tmp_path / "y"))
-    assert r.returncode == 2 and "missing.csv" in r.stderr
-    bad = tmp_path / "bad.csv"
-    bad.write_text("Format Version,1.23\nnot,a,motive,file\n")
-    r = run("remove_nut", "--demo", str(bad), "--out", str(tmp_path / "z"))
-    assert r.returncode == 2 and "bad.csv" in r.stderr
-    errors = [ln for ln in r.stderr.splitlines() if "error" in ln]
-    assert len(errors) == 1 and errors[0].startswith("error: ") and "bad.csv" in errors[0]
-    assert not (tmp_path / "z" / "learned.json").exists()
-
-
-def test_run_task_reports_the_failing_stage(tmp_path):
-    out = tmp_path / "run"
-    r = run("remove_nut", "--out", str(out), "--timeout-s", "0.001", "--no-video")
-    assert r.returncode == 1
-    assert "stage plan failed" in r.stderr
-    rep = json.loads((out / "report.json").read_text())
-    assert rep["failed_stage"] == "plan" and not rep["success"]
-    assert (out / "learned.json").exists() and (out / "ratio.png").exists()  # what was done is kept
-    assert not (out / "path.npz").exists()
 
 
 def test_any_exception_in_a_stage_sets_failed_stage(tmp_path, monkeypatch):

@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 import mocap_io
 from mocap_io import MocapFormatError, RigidBodyTrack, Take, TakeMetadata, read_motive, write_motive
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def _take(seed: int, n_bodies: int, n_frames: int, gap_prob: float, names) -> Take:

@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 import mocap_io
 from mocap_io import MocapFormatError, detect_format, read
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 F = {p.name.split("__")[0]: p for p in DATA.glob("*.csv")}
 YUP = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]])  # Y-up -> Z-up: (x, y, z) -> (x, -z, y)
 

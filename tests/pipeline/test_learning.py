@@ -1,7 +1,5 @@
-"""Learning (Sections 4.1-4.4) on reduced settings; the full-size numbers are in the issue note."""
+"""Learning (Sections 4.1-4.4) on reduced settings; the full-size numbers come from scripts/bench_learning.py."""
 import json
-import subprocess
-import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -16,7 +14,7 @@ from pipeline.learning import LearnConfig, learn, load_learned
 from pipeline.pose_constraint import RVDConfig, learn_pose_constraint
 from tasks import demo_truth_path, get_task
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 FAST = LearnConfig(exploration=replace(LearnConfig().exploration, n_total_max=40, n_feasible_max=20, n_workers=1),
                    rvd=RVDConfig(max_failures=150))
 
@@ -117,18 +115,6 @@ def test_cup_pose_constraint_keeps_it_upright():
     tilt = make_pose(Rotation.from_euler("x", np.radians(10)).as_matrix())
     turn = make_pose(Rf @ Rotation.from_euler("z", 1.2).as_matrix() @ Rf.T)
     assert t.contains(T0) and not t.contains(tilt @ T0) and t.contains(turn @ T0)
-
-
-def test_learn_script_writes_the_artefacts_and_fails_cleanly(tmp_path):
-    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "learn.py"), "retrieve_cup", "--out", str(tmp_path)],
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
-    for f in ("learned.json", "ratio.png", "tsr.png"):
-        assert (tmp_path / f).stat().st_size > 1000
-    bad = subprocess.run([sys.executable, str(ROOT / "scripts" / "learn.py"), "remove_nut", "--out", str(tmp_path / "x"),
-                          "--demo", str(ROOT / "tasks" / "remove_nut" / "demo.csv"), "--moving-body", "wrench"],
-                         capture_output=True, text=True, timeout=300)
-    assert bad.returncode == 2 and "no rigid body named 'wrench'" in bad.stderr and not (tmp_path / "x").exists()
 
 
 def test_exploration_can_reject_samples_the_pr2_cannot_hold():

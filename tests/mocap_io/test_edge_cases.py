@@ -8,10 +8,10 @@ import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mocap_io import MocapFormatError, RigidBodyTrack, Take, TakeMetadata, read, write_motive
+from mocap_io import RigidBodyTrack, Take, TakeMetadata, read, write_motive
 from mocap_io.__main__ import main
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 F = {p.name.split("__")[0]: p for p in DATA.glob("*.csv")}
 ROS1 = F["ros1_rostopic_echo_p_format_vicon_TransformStamped"]
 ROS2 = F["ros2_topic_echo_csv_format_vicon_TransformStamped"]

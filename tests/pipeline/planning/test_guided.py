@@ -9,7 +9,7 @@ from pipeline.planning import (CBiRRTConfig, EdgeChecker, PlanningProblem, chain
                                path_length, plan, project, shortcut, validate_path)
 from pipeline.planning.problem import joint_delta, unwrap_path
 from pipeline.tsr import TSR, TSRSet
-from test_planning_foundations import PlanarArm, SlotWall, ik_to, problem
+from .test_foundations import PlanarArm, SlotWall, ik_to, problem
 
 FREE_ROT = [[-np.inf, np.inf]] * 3
 

@@ -11,7 +11,7 @@ import mocap_io
 from mocap_io import MocapFormatError, Take
 from pipeline.benchmarks.mocap_fuzz import OPS, judge, mutate, sources
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 SOURCES = sorted(p for p in DATA.glob("*.csv") if p.stat().st_size < 200_000)
 GARBAGE = ["", "nan", "abc", "1e999", "-", '"', ",,,", "\t", "Frame", "Rigid Body", "1.23", "0", "ä€", "\x00"]
 

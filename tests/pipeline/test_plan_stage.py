@@ -1,0 +1,65 @@
+"""Planning on the PR2 with committed learned constraints (headless PyBullet)."""
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "learned"
+
+
+def test_a_goal_in_the_corner_of_its_guiding_box_is_left_through_the_margin(client):
+    """hang_tire learned with seed 1 (``scripts/learn.py hang_tire --seed 1``): its last guiding box, the
+    box of the demonstrated positions in an RVD frame the motion crosses diagonally, leaves the goal pose
+    0.3 mm of room on two sides; planning seeds 0-3 all failed at 60 s there before the planner widened
+    the guiding TSRs by ``CBiRRTConfig.guiding_margin_m``."""
+    from pipeline.guiding import frame_coordinates
+    from pipeline.learning import load_learned
+    from pipeline.planning import CBiRRTConfig, object_pose
+    from pipeline.plan_stage import plan_task, problem_for_task
+    from tasks import build_scene, get_task
+
+    task = get_task("hang_tire")
+    learned = load_learned(DATA / "hang_tire_seed1.json")
+    scene = build_scene(task, client, with_robot=True)
+    prob = problem_for_task(task, scene, learned, np.random.default_rng(1))
+    last = prob.guiding[-1]
+    x = frame_coordinates(object_pose(prob, prob.q_goals[0])[None], last.T0_w[:3, :3], last.T0_w[:3, 3])[0, :3]
+    B = np.asarray(last.Bw)[:3]
+    room = np.minimum(x - B[:, 0], B[:, 1] - x)
+    assert np.sort(room)[1] < 5e-4  # the premise: the goal is in a corner of the learned box
+
+    res = plan_task(task, learned, cfg=replace(CBiRRTConfig(), timeout_s=60.0), seed=1, scene=scene).result
+    assert res.status == "success", res.reason
+    assert res.stats["validation"]["ok"]
+
+
+def test_the_race_returns_the_first_validated_path():
+    """Section 6's race on remove_nut (no hard requirement, so both entrants run): the winner's path is
+    validated again in the parent, and the result names the entrants and the winner."""
+    from pipeline.learning import load_learned
+    from pipeline.planning import CBiRRTConfig, PlanStatus
+    from pipeline.plan_stage import RACE_ENTRANTS, plan_task
+    from tasks import get_task
+
+    root = Path(__file__).resolve().parents[2]
+    learned = load_learned(root / "results" / "planning" / "learned" / "remove_nut" / "learned.json")
+    tp = plan_task(get_task("remove_nut"), learned, "race", replace(CBiRRTConfig(), timeout_s=60.0), seed=0)
+    res = tp.result
+    assert res.status is PlanStatus.SUCCESS, res.reason
+    assert res.method == "race" and res.stats["entrants"] == [str(m) for m in RACE_ENTRANTS]
+    assert res.stats["winner"] in res.stats["entrants"] and res.stats["validation"]["ok"]
+    assert np.allclose(res.path[0], tp.problem.q_start)
+
+
+def test_the_race_on_a_task_with_a_hard_requirement_runs_only_the_pose_keeping_entrant():
+    """On the cup, plain CBiRRT may tilt it: the race starts only the entrant that keeps the pose constraint."""
+    from pipeline.learning import load_learned
+    from pipeline.planning import CBiRRTConfig, PlanStatus
+    from pipeline.plan_stage import plan_task
+    from tasks import get_task
+
+    root = Path(__file__).resolve().parents[2]
+    learned = load_learned(root / "results" / "planning" / "learned" / "retrieve_cup" / "learned.json")
+    res = plan_task(get_task("retrieve_cup"), learned, "race", replace(CBiRRTConfig(), timeout_s=60.0), seed=0).result
+    assert res.status is PlanStatus.SUCCESS, res.reason
+    assert res.stats["entrants"] == ["cbirrt-guiding-pose"] and res.stats["winner"] == "cbirrt-guiding-pose"
