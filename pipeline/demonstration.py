@@ -164,19 +164,17 @@ def filter_track(track: RigidBodyTrack, cfg: FilterConfig = FilterConfig()) -> t
 
 
 def static_pose(track: RigidBodyTrack) -> np.ndarray:
-    """Robust pose of a body that should not move: median position, and the normalised mean of the
-    sign-aligned quaternions that lie within 3 robust deviations of a first estimate."""
+    """Robust pose of a body that should not move: median position, and the mean rotation (scipy's
+    ``Rotation.mean``) of the orientations that lie within 3 robust deviations of a first mean."""
     v = track.valid
     if v.sum() == 0:
         raise DemonstrationError(f"reference body {track.name!r} is never tracked")
     P = np.median(track.positions_m[v], axis=0)
-    Q = quat_continuous(track.quaternions_xyzw[v])
-    q0 = Q.mean(axis=0)
-    q0 /= np.linalg.norm(q0)
-    ang = 2 * np.arccos(np.clip(np.abs(Q @ q0), -1, 1))
+    rot = Rotation.from_quat(track.quaternions_xyzw[v])
+    first = rot.mean()
+    ang = (first.inv() * rot).magnitude()
     keep = ang <= max(3 * 1.4826 * np.median(ang), np.radians(0.5))
-    q = Q[keep].mean(axis=0)
-    q /= np.linalg.norm(q)
+    q = rot[keep].mean().as_quat()
     spread = np.linalg.norm(track.positions_m[v] - P, axis=1)
     if np.median(spread) > 0.01:
         log.warning("reference body %r moves: median distance %.1f mm from its median pose", track.name,

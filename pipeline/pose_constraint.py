@@ -107,13 +107,9 @@ def random_volume_descent(volumes_of, rng: np.random.Generator, cfg: RVDConfig =
 
 
 def mean_rotation(R: np.ndarray) -> np.ndarray:
-    """Chordal L2 mean of rotations (N, 3, 3)."""
-    U, _, Vt = np.linalg.svd(np.sum(R, axis=0))
-    M = U @ Vt
-    if np.linalg.det(M) < 0:
-        U[:, -1] *= -1
-        M = U @ Vt
-    return M
+    """The mean of rotations (N, 3, 3): scipy's ``Rotation.mean`` (Markley et al. 2007, the rotation whose
+    quaternion maximises the sum of squared dot products with theirs)."""
+    return Rotation.from_matrix(R).mean().as_matrix()
 
 
 def best_frame(R_obj: np.ndarray, volumes_of_frames, rng: np.random.Generator, cfg: RVDConfig) -> np.ndarray:
