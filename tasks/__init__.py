@@ -7,10 +7,10 @@ from pathlib import Path
 
 from .catalog import PAPER_TASKS, TASK_NAMES, TRANSFER_TASKS, get_task
 from .scene import Scene, build_scene
-from .task import BoxObstacle, Camera, PassageExit, Task
+from .task import BoxObstacle, Camera, ObjectKind, PassageExit, ReferenceKind, Task
 
 __all__ = ["TASK_NAMES", "PAPER_TASKS", "TRANSFER_TASKS", "get_task", "build_scene", "Scene", "Task", "Camera",
-           "BoxObstacle", "PassageExit", "demo_path", "demo_truth_path"]
+           "BoxObstacle", "PassageExit", "ObjectKind", "ReferenceKind", "demo_path", "demo_truth_path"]
 
 _HERE = Path(__file__).resolve().parent
 

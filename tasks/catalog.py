@@ -11,7 +11,7 @@ import numpy as np
 
 from mocap_io.transforms import inv_pose, make_pose, rpy_to_matrix, translation
 from .objects import CupDims, HubDims, LugNutDims, ShelfDims, WheelDims
-from .task import BoxObstacle, Camera, PassageExit, Task
+from .task import BoxObstacle, Camera, ObjectKind, PassageExit, ReferenceKind, Task
 
 __all__ = ["TASK_NAMES", "PAPER_TASKS", "TRANSFER_TASKS", "get_task", "HUB", "NUT", "WHEEL", "SHELF", "CUP"]
 
@@ -67,7 +67,7 @@ def _nut_task(name, desc, start, goal, stud=0, obstacles=(), transfer_of=None, d
     T_world_ref = T_world_hub @ HUB.T_hub_stud(stud)
     seated = translation([0, 0, NUT_SEATED_Z])
     cam, close = _camera_pair(T_world_ref @ seated, close_offset=(-0.17, -0.19, -0.06))
-    return Task(name=name, description=desc, demo_task=demo, moving="lug_nut", reference="hub",
+    return Task(name=name, description=desc, demo_task=demo, moving=ObjectKind.LUG_NUT, reference=ReferenceKind.HUB,
                 T_world_refbody=T_world_hub, T_refbody_ref=HUB.T_hub_stud(stud), T_ref_start=start, T_ref_goal=goal,
                 T_world_base=np.eye(4), torso_height_m=0.20, T_tool_object=inv_pose(T_NUT_TOOL),
                 gripper_opening_m=NUT.across_flats + 0.002, camera=cam, close_camera=close,
@@ -80,7 +80,7 @@ def _nut_task(name, desc, start, goal, stud=0, obstacles=(), transfer_of=None, d
 def _tire_task(name, desc, start, goal, demo, release=False):
     T_world_hub = make_pose(R_WORLD_HUB, TIRE_HUB_POS)
     cam, close = _camera_pair(T_world_hub, close_offset=(-0.35, -0.55, 0.25))
-    return Task(name=name, description=desc, demo_task=demo, moving="wheel", reference="hub",
+    return Task(name=name, description=desc, demo_task=demo, moving=ObjectKind.WHEEL, reference=ReferenceKind.HUB,
                 T_world_refbody=T_world_hub, T_refbody_ref=np.eye(4), T_ref_start=start, T_ref_goal=goal,
                 T_world_base=np.eye(4), torso_height_m=0.30, T_tool_object=inv_pose(T_WHEEL_TOOL),
                 gripper_opening_m=WHEEL.ring_z1 - WHEEL.ring_z0 + 0.002, camera=cam, close_camera=close,
@@ -96,7 +96,7 @@ def _cup_task(name, desc, start, goal, compartment=0, obstacles=(), transfer_of=
                               far_offset=(-0.95, -1.35, 0.85))
     side = (SHELF.width - 2 * CUP.radius) / 2
     top = SHELF.height - CUP.height - CUP_START[2]
-    return Task(name=name, description=desc, demo_task="retrieve_cup", moving="cup", reference="shelf",
+    return Task(name=name, description=desc, demo_task="retrieve_cup", moving=ObjectKind.CUP, reference=ReferenceKind.SHELF,
                 T_world_refbody=T_world_shelf, T_refbody_ref=SHELF.T_shelf_compartment(compartment), T_ref_start=start,
                 T_ref_goal=goal, T_world_base=np.eye(4), torso_height_m=0.05, T_tool_object=inv_pose(T_CUP_TOOL),
                 gripper_opening_m=CUP.handle_bar + 0.003, camera=cam, close_camera=close,

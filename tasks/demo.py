@@ -22,7 +22,7 @@ from mocap_io import RigidBodyTrack, Take, TakeMetadata, write_motive
 from mocap_io.transforms import (axis_angle_matrix, make_pose, matrix_to_rotvec, pose_from_pq, pq_from_pose,
                                  rotvec_to_matrix, translation)
 from .catalog import PAPER_TASKS, get_task
-from .task import Task
+from .task import ObjectKind, Task
 
 __all__ = ["DemoConfig", "SyntheticDemo", "synthesize_demo", "write_demo", "min_jerk", "DEMO_SEEDS", "demo_goal", "demo_start",
            "TIRE_DEMO_CARRY_M"]
@@ -234,7 +234,7 @@ def _collision_episodes(task, path: np.ndarray, t: np.ndarray, engaged_spans, dp
             # flat-topped (Tukey) window: pressed against the wall for a moment, not a one-frame spike
             u = np.linspace(-1.0, 1.0, 2 * half + 1)
             win = np.where(np.abs(u) < 0.5, 1.0, 0.5 * (1 + np.cos(np.pi * (np.abs(u) - 0.5) / 0.5)))
-            if task.moving == "cup":  # pressed into the shelf board
+            if task.moving is ObjectKind.CUP:  # pressed into the shelf board
                 direction = np.array([0.0, 0.0, -1.0])
                 amp = path[c, 2, 3] + rng.uniform(*cfg.collision_depth_m)
             else:  # pushed sideways against the stud(s)

@@ -12,7 +12,7 @@ from robots import PR2
 from robots.collision import PyBulletArmChecker
 from .catalog import CUP, HUB, NUT, SHELF, WHEEL
 from .geometry import Body, box, create_body
-from .task import Task
+from .task import ObjectKind, ReferenceKind, Task
 
 __all__ = ["Scene", "build_scene", "moving_body_geometry", "reference_body_geometry", "object_radius"]
 
@@ -20,11 +20,11 @@ log = logging.getLogger(__name__)
 
 
 def moving_body_geometry(task: Task) -> Body:
-    if task.moving == "lug_nut":
+    if task.moving is ObjectKind.LUG_NUT:
         return NUT.body()
-    if task.moving == "wheel":
+    if task.moving is ObjectKind.WHEEL:
         return WHEEL.body(HUB)
-    if task.moving == "cup":
+    if task.moving is ObjectKind.CUP:
         return CUP.body()
     raise ValueError(f"task {task.name}: unknown moving object {task.moving!r}")
 
@@ -36,9 +36,9 @@ def object_radius(task: Task) -> float:
 
 
 def reference_body_geometry(task: Task) -> Body:
-    if task.reference == "hub":
+    if task.reference is ReferenceKind.HUB:
         return HUB.body(task.reference_height_m)
-    if task.reference == "shelf":
+    if task.reference is ReferenceKind.SHELF:
         return SHELF.body(task.reference_height_m)
     raise ValueError(f"task {task.name}: unknown reference body {task.reference!r}")
 

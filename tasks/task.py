@@ -2,12 +2,28 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
 from mocap_io.transforms import inv_pose
 
-__all__ = ["Task", "Camera", "BoxObstacle", "PassageExit"]
+__all__ = ["Task", "ObjectKind", "ReferenceKind", "Camera", "BoxObstacle", "PassageExit"]
+
+
+class ObjectKind(StrEnum):
+    """The built-in moving objects (their geometry is in :mod:`tasks.objects`)."""
+
+    LUG_NUT = "lug_nut"
+    WHEEL = "wheel"
+    CUP = "cup"
+
+
+class ReferenceKind(StrEnum):
+    """The built-in reference bodies."""
+
+    HUB = "hub"
+    SHELF = "shelf"
 
 
 @dataclass(frozen=True)
@@ -55,8 +71,8 @@ class Task:
     name: str
     description: str
     demo_task: str  # the paper task whose demonstration this task learns from
-    moving: str  # "lug_nut" | "wheel" | "cup"
-    reference: str  # "hub" | "shelf"
+    moving: ObjectKind
+    reference: ReferenceKind
     T_world_refbody: np.ndarray
     T_refbody_ref: np.ndarray
     T_ref_start: np.ndarray
