@@ -55,8 +55,8 @@ class Scene:
     obstacles: list[int]
     floor: int
     names: dict = field(default_factory=dict)
-    robot: object = None
-    checker: object = None
+    robot: PR2 | None = None  # with_robot=True
+    checker: PyBulletArmChecker | None = None  # with_robot=True
     penetration_tol_m: float = 1e-4
     _env_cache: set | None = field(default=None, repr=False)
 

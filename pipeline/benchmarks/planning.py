@@ -1,41 +1,25 @@
-"""Planning benchmark: tasks x methods x seeds, each trial one :func:`~pipeline.plan_stage.plan_task`
-in a worker process, rows appended to a CSV as trials finish (resumable: finished (task, method, seed)
-rows are skipped), summary per task and method, and the breakdown of planning time."""
+"""One planning trial of the benchmark as a result row (:func:`trial_row`), and the breakdown of planning
+time over the rows (:func:`breakdown`): where the time goes, against the raw cost of a collision check
+measured in the same trials."""
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
 import multiprocessing as mp
 import platform
-from dataclasses import replace
-from pathlib import Path
-
 import time
+from dataclasses import replace
 
 import numpy as np
+import pandas as pd
 
 from pipeline.bullet import pb
-from mocap_io.atomic import atomic_write_text
 from tasks import build_scene, get_task
-from ..learning import load_learned
 from ..plan_stage import plan_task
-from ..planning import CBiRRTConfig
+from ..planning import CBiRRTConfig, PlanStatus
 
-__all__ = ["run_trials", "trial_row", "check_cost_us", "summarize", "breakdown", "markdown", "machine_label", "FIELDS"]
-
-FIELDS = ["task", "method", "seed", "status", "reason", "time_s", "n_waypoints", "validation_checks",
-          "collision_checks", "check_time_s", "clearance_time_s", "projection_time_s", "ik_time_s",
-          "check_cost_us", "path_sha", "machine"]
-
+__all__ = ["trial_row", "check_cost_us", "breakdown", "breakdown_markdown", "machine_label"]
 
 _CACHE: dict = {}  # per worker process: task name -> (client, scene), kept between trials
-
-
-def _trial(args):
-    task_name, method, seed, timeout_s, learned_path = args
-    learned = load_learned(learned_path) if learned_path else None
-    return trial_row(task_name, method, seed, timeout_s, learned)
 
 
 def trial_row(task_name: str, method: str, seed: int, timeout_s: float, learned) -> dict:
@@ -78,111 +62,30 @@ def machine_label() -> str:
     return f"{platform.node()} {platform.processor() or platform.machine()} {mp.cpu_count()} cores"
 
 
-def _read(path: Path) -> list[dict]:
-    if not path.exists():
-        return []
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+def breakdown(df: pd.DataFrame) -> pd.DataFrame:
+    """Per task and method, over the solved trials: median planning time, and the share of all planning
+    time spent in collision checks, clearance queries, projection and IK, with the raw cost of one check
+    (measured beside each trial) against its cost inside the planner."""
+    ok = df[df["status"] == PlanStatus.SUCCESS.value]
+    rows = []
+    for (task, method), d in ok.groupby(["task", "method"], sort=False):
+        T = float(d["time_s"].sum())
+        rows.append({"task": task, "method": method, "n": len(d), "median_s": float(d["time_s"].median()),
+                     "checks_share": float(d["check_time_s"].sum()) / T,
+                     "clearance_share": float(d["clearance_time_s"].sum()) / T,
+                     "projection_share": float(d["projection_time_s"].sum()) / T,
+                     "ik_share": float(d["ik_time_s"].sum()) / T,
+                     "median_checks": float(d["collision_checks"].median()),
+                     "raw_check_us": float(d["check_cost_us"].median()),
+                     "check_us_in_planner": 1e6 * float(d["check_time_s"].sum()) / max(float(d["collision_checks"].sum()), 1.0)})
+    return pd.DataFrame(rows)
 
 
-def _write(path: Path, rows: list[dict]) -> None:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=FIELDS)
-    w.writeheader()
-    w.writerows(rows)
-    atomic_write_text(path, buf.getvalue())
-
-
-def run_trials(tasks, methods, seeds, timeout_s: float, learned_dir: Path, out_csv: Path, workers: int = 2,
-               progress=None) -> list[dict]:
-    """Run the missing trials; ``learned_dir/<demo task>/learned.json`` must exist (see scripts)."""
-    rows = _read(out_csv)
-    done = {(r["task"], r["method"], int(r["seed"])) for r in rows}
-    todo = []
-    for t in tasks:
-        task = get_task(t)
-        lp = Path(learned_dir) / (task.demo_task if task.transfer_of else t) / "learned.json"
-        for m in methods:
-            for s in seeds:
-                if (t, m, s) not in done:
-                    todo.append((t, m, s, timeout_s, str(lp)))
-    ctx = mp.get_context("spawn")
-    with ctx.Pool(workers) as pool:
-        for k, row in enumerate(pool.imap_unordered(_trial, todo)):
-            rows.append(row)
-            _write(out_csv, rows)
-            if progress:
-                progress(k + 1, len(todo), row)
-    return rows
-
-
-def summarize(rows: list[dict]) -> dict:
-    out = {}
-    for r in rows:
-        key = f"{r['task']}|{r['method']}"
-        d = out.setdefault(key, {"n": 0, "success": 0, "not_applicable": 0, "times": []})
-        d["n"] += 1
-        if r["status"] == "success":
-            d["success"] += 1
-            d["times"].append(float(r["time_s"]))
-        elif r["status"] == "not_applicable":
-            d["not_applicable"] += 1
-    for d in out.values():
-        ts = np.array(d.pop("times"))
-        d.update(median_s=float(np.median(ts)) if len(ts) else None, mean_s=float(ts.mean()) if len(ts) else None,
-                 std_s=float(ts.std()) if len(ts) else None, max_s=float(ts.max()) if len(ts) else None)
-    return out
-
-
-def breakdown(rows: list[dict]) -> dict:
-    """Per task: median planning time and the share of it spent in collision checks and clearance queries,
-    with the raw cost of one check measured in the same trials."""
-    out = {}
-    for r in rows:
-        if r["status"] != "success":
-            continue
-        d = out.setdefault(r["task"], {"t": [], "check": [], "clear": [], "proj": [], "ik": [], "n": [], "cost": []})
-        d["t"].append(float(r["time_s"]))
-        d["check"].append(float(r["check_time_s"]))
-        d["clear"].append(float(r["clearance_time_s"]))
-        d["proj"].append(float(r["projection_time_s"]))
-        d["ik"].append(float(r["ik_time_s"]))
-        d["n"].append(float(r["collision_checks"]))
-        d["cost"].append(float(r["check_cost_us"]))
-    res = {}
-    for t, d in out.items():
-        T = np.sum(d["t"])
-        res[t] = {"median_s": float(np.median(d["t"])), "checks_share": float(np.sum(d["check"]) / T),
-                  "clearance_share": float(np.sum(d["clear"]) / T), "projection_share": float(np.sum(d["proj"]) / T),
-                  "ik_share": float(np.sum(d["ik"]) / T), "median_checks": float(np.median(d["n"])),
-                  "raw_check_us": float(np.median(d["cost"])),
-                  "check_us_in_planner": float(1e6 * np.sum(d["check"]) / max(np.sum(d["n"]), 1))}
-    return res
-
-
-def markdown(rows: list[dict]) -> str:
-    """Success and time per task and method, with the planning-time breakdown."""
-    s = summarize(rows)
-    tasks = list(dict.fromkeys(r["task"] for r in rows))
-    methods = list(dict.fromkeys(r["method"] for r in rows))
-    lines = ["| task | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
-    for t in tasks:
-        cells = []
-        for m in methods:
-            d = s.get(f"{t}|{m}")
-            if d is None:
-                cells.append("")
-            elif d["not_applicable"]:
-                cells.append("N/A")
-            else:
-                med = "" if d["median_s"] is None else f", median {d['median_s']:.1f} s, mean {d['mean_s']:.1f} +- {d['std_s']:.1f} s"
-                cells.append(f"{d['success']}/{d['n']}{med}")
-        lines.append(f"| {t} | " + " | ".join(cells) + " |")
-    b = breakdown(rows)
-    lines += ["", "| task | median s | checks | clearance queries | projection | IK | median checks | raw check us | check us in planner |",
-              "|---|---|---|---|---|---|---|---|---|"]
-    for t, d in b.items():
-        lines.append(f"| {t} | {d['median_s']:.2f} | {d['checks_share']:.0%} | {d['clearance_share']:.0%} | "
-                     f"{d['projection_share']:.0%} | {d['ik_share']:.0%} | {d['median_checks']:.0f} | {d['raw_check_us']:.0f} | "
-                     f"{d['check_us_in_planner']:.0f} |")
+def breakdown_markdown(b: pd.DataFrame) -> str:
+    lines = ["| task | method | solved | median s | checks | clearance queries | projection | IK | median checks "
+             "| raw check us | check us in planner |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in b.itertuples():
+        lines.append(f"| {r.task} | {r.method} | {r.n} | {r.median_s:.2f} | {r.checks_share:.0%} | "
+                     f"{r.clearance_share:.0%} | {r.projection_share:.0%} | {r.ik_share:.0%} | {r.median_checks:.0f} | "
+                     f"{r.raw_check_us:.0f} | {r.check_us_in_planner:.0f} |")
     return "\n".join(lines) + "\n"

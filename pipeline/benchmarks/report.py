@@ -22,6 +22,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from mocap_io.atomic import atomic_write_bytes, atomic_write_text
+from .planning import breakdown, breakdown_markdown
 
 __all__ = ["summary_frame", "table1", "table2", "transfer_table", "plot_times", "write_reports",
            "PAPER_TASKS", "TRANSFER_TASKS", "PAPER_TRANSFER_S"]
@@ -179,7 +180,8 @@ def _provenance(df: pd.DataFrame) -> str:
 
 
 def write_reports(df: pd.DataFrame, out_dir: Path, label: str = "") -> dict:
-    """``table1.md``, ``table2.md``, ``transfer.md``, ``summary.csv`` and ``times.png`` in ``out_dir``."""
+    """``table1.md``, ``table2.md``, ``transfer.md``, ``summary.csv``, ``breakdown.md`` (where planning time
+    goes) and ``times.png`` in ``out_dir``."""
     out_dir = Path(out_dir)
     s = summary_frame(df)
     prov = _provenance(df)
@@ -195,6 +197,10 @@ def write_reports(df: pd.DataFrame, out_dir: Path, label: str = "") -> dict:
         "transfer": atomic_write_text(out_dir / "transfer.md", "# Section 5.3: transfer tasks\n\n" + note + "\n" +
                                       transfer_table(s) + f"\n{prov}\n"),
         "summary": atomic_write_text(out_dir / "summary.csv", s.to_csv(index=False)),
+        "breakdown": atomic_write_text(out_dir / "breakdown.md", "# Where planning time goes\n\n"
+                                       "Shares of the solved trials' planning time; the raw cost of one collision "
+                                       "check is measured beside each trial.\n" + note + "\n"
+                                       + breakdown_markdown(breakdown(df)) + f"\n{prov}\n"),
     }
     files["times"] = plot_times(df, out_dir / "times.png")
     return {k: str(v) for k, v in files.items()}

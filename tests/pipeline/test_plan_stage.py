@@ -42,7 +42,7 @@ def test_the_race_returns_the_first_validated_path():
     from tasks import get_task
 
     root = Path(__file__).resolve().parents[2]
-    learned = load_learned(root / "results" / "planning" / "learned" / "remove_nut" / "learned.json")
+    learned = load_learned(root / "results" / "learned" / "remove_nut" / "learned.json")
     tp = plan_task(get_task("remove_nut"), learned, "race", replace(CBiRRTConfig(), timeout_s=60.0), seed=0)
     res = tp.result
     assert res.status is PlanStatus.SUCCESS, res.reason
@@ -59,7 +59,7 @@ def test_the_race_on_a_task_with_a_hard_requirement_runs_only_the_pose_keeping_e
     from tasks import get_task
 
     root = Path(__file__).resolve().parents[2]
-    learned = load_learned(root / "results" / "planning" / "learned" / "retrieve_cup" / "learned.json")
+    learned = load_learned(root / "results" / "learned" / "retrieve_cup" / "learned.json")
     res = plan_task(get_task("retrieve_cup"), learned, "race", replace(CBiRRTConfig(), timeout_s=60.0), seed=0).result
     assert res.status is PlanStatus.SUCCESS, res.reason
     assert res.stats["entrants"] == ["cbirrt-guiding-pose"] and res.stats["winner"] == "cbirrt-guiding-pose"

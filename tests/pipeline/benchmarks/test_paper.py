@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 ROOT = Path(__file__).resolve().parents[3]
-LEARNED = ROOT / "results" / "planning" / "learned"
+LEARNED = ROOT / "results" / "learned"
 SCRIPT = [sys.executable, str(ROOT / "scripts" / "benchmark.py")]
 TINY = ["--tasks", "retrieve_cup", "--timeout-s", "30", "--learned", str(LEARNED)]
 

@@ -15,7 +15,7 @@ def nut_problem():
     from tasks import build_scene, get_task
 
     task = get_task("insert_nut")
-    learned = Path(__file__).resolve().parents[3] / "results/planning/learned/insert_nut/learned.json"
+    learned = Path(__file__).resolve().parents[3] / "results/learned/insert_nut/learned.json"
     client = pb.connect(pb.DIRECT)
     scene = build_scene(task, client, with_robot=True)
     yield problem_for_task(task, scene, load_learned(learned) if learned.exists() else None, np.random.default_rng(0))
