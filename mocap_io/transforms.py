@@ -15,7 +15,7 @@ __all__ = [
     "quat_to_matrix", "matrix_to_quat", "pose_from_pq", "pq_from_pose", "make_pose", "inv_pose",
     "rpy_to_matrix", "matrix_to_rpy", "axis_angle_matrix", "rotvec_to_matrix", "matrix_to_rotvec",
     "quat_continuous", "quat_premultiply", "linear_columns", "R_ZUP_FROM_YUP", "translation", "rotation_angle",
-    "wrap_to_pi", "axis_angle_matrices",
+    "wrap_to_pi", "wrap_near", "axis_angle_matrices",
 ]
 
 #: Rotation taking Y-up coordinates (Motive's default world) to our Z-up world: +90 deg about x.
@@ -121,6 +121,11 @@ def _matrices_to_quats(R: np.ndarray) -> np.ndarray:
 def wrap_to_pi(a):
     """Angles (radians, any shape) wrapped into [-pi, pi)."""
     return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def wrap_near(a, ref):
+    """Angles ``a`` moved by whole turns into [ref - pi, ref + pi) (continuous joints next to a reference)."""
+    return ref + (a - ref + np.pi) % (2 * np.pi) - np.pi
 
 
 def axis_angle_matrices(u: np.ndarray, angle_rad: np.ndarray) -> np.ndarray:

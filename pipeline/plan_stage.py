@@ -18,7 +18,7 @@ import numpy as np
 
 from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_bytes, atomic_write_json
-from mocap_io.transforms import wrap_to_pi
+from mocap_io.transforms import wrap_near, wrap_to_pi
 from robots.kinematics import IKConfig
 from tasks import build_scene, get_task
 from tasks.reach import start_goal_configurations
@@ -76,7 +76,7 @@ def _ik_functions(task, robot, checker):
     def unwrap(q, ref):
         """Continuous joints moved by whole turns to lie within pi of ``ref`` (IK returns them in [-pi, pi])."""
         q = np.array(q, dtype=float)
-        q[cont] = ref[cont] + wrap_to_pi(q[cont] - ref[cont])
+        q[cont] = wrap_near(q[cont], ref[cont])
         return q
 
     def ik(T_world_tool, rng_, q_seed=None):
