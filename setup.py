@@ -17,6 +17,7 @@ setup(
     package_data={
         "tasks": ["*/demo.csv", "*/demo_truth.json"],
         "robots": ["data/*.json"],
+        "pipeline.benchmarks": ["data/*.json"],
     },
     include_package_data=True,
     install_requires=[

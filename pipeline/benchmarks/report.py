@@ -1,18 +1,18 @@
-"""Tables and plot of the benchmark, in the paper's layout, with the
-paper's numbers beside ours where the paper gives them.
+"""Tables and plot of the benchmark in the paper's layout, with the paper's published numbers beside ours.
 
-The paper's Tables 1-2 report, per task, the success count out of 50 and the planning time of four
-planners: (1) CBiRRT, (2) CBiRRT with bridge-test sampling, (3) CBiRRT with the guiding constraints,
-(4) CBiRRT with the guiding and the pose constraints (the method). Its abstract and Section 5 state the
-headline: planner 4 solved every task 50/50 within 3 min (0.35-34.6 s per task); the baseline methods solved
-one task once in 50 trials of 30 min (cells "0-1/50" for planners 1-2). The per-cell numbers are not
-reproduced here (this repository has no copy of the tables): the cells say what the paper's text states,
-and "?" where only its tables would tell (planner 3, guiding constraints without the pose constraint).
+The paper's Tables 1-2 report, per task, the success count out of 50 trials of 3 minutes and the planning
+time of four planners: (1) CBiRRT, (2) CBiRRT with bridge-test sampling, (3) CBiRRT with the guiding
+constraints, (4) CBiRRT with the guiding and the pose constraints (the method). Section 5.3 gives planner
+4's times on the three transfer tasks. The numbers are in ``data/published_results.json`` (transcribed
+from the paper); planners 1 and 2 also had a separate 30-minute run of 10 trials per setup, which solved
+one trial (remove_nut, planner 1, 685 s).
 """
 from __future__ import annotations
 
 import io
 from pathlib import Path
+
+import json
 
 import matplotlib
 
@@ -29,14 +29,38 @@ __all__ = ["summary_frame", "table1", "table2", "transfer_table", "plot_times", 
 
 PAPER_TASKS = ("unhang_tire", "hang_tire", "remove_nut", "insert_nut", "retrieve_cup")
 TRANSFER_TASKS = ("remove_nut_obstacle", "insert_nut_lower_right", "retrieve_cup_obstacle")
+#: the paper's Tables 1-2 and Section 5.3 (transcribed from the paper)
+PUBLISHED = json.loads((Path(__file__).parent / "data" / "published_results.json").read_text())
 #: Section 5.3: mean +- std planning time of the method on the transfer tasks
-PAPER_TRANSFER_S = {"remove_nut_obstacle": (5.01, 2.07), "insert_nut_lower_right": (3.29, 2.31),
-                    "retrieve_cup_obstacle": (4.20, 1.80)}
+PAPER_TRANSFER_S = {t: tuple(d["time_s"]) for t, d in PUBLISHED["section_5_3_transfer_planner4"].items()}
 COLUMNS = (("cbirrt", "(1) CBiRRT"), ("cbirrt-bridge", "(2) bridge test"), ("cbirrt-guiding", "(3) guiding"),
            ("cbirrt-guiding-pose", "(4) guiding + pose"), ("ompl-rrtconnect", "OMPL RRTConnect"))
-#: what the paper's text (abstract, Section 5) states; "?" where only its tables, not at hand here, have the cell
-PAPER_CELL = {"cbirrt-guiding-pose": "50/50", "cbirrt": "0-1/50 (30 min)", "cbirrt-bridge": "0-1/50 (30 min)",
-              "cbirrt-guiding": "?", "ompl-rrtconnect": "not in the paper"}
+#: our methods' numbers in the paper's tables
+PAPER_PLANNER = {"cbirrt": "1", "cbirrt-bridge": "2", "cbirrt-guiding": "3", "cbirrt-guiding-pose": "4"}
+
+
+def paper_success(task: str, method: str) -> str:
+    """The paper's Table 1 cell (50 trials of 3 min), "N/A", or "not in the paper"."""
+    k = PAPER_PLANNER.get(method)
+    if k is None:
+        return "not in the paper"
+    cell = PUBLISHED["table1_success"][k].get(task)
+    if cell is None and method == "cbirrt-guiding-pose" and task in PAPER_TRANSFER_S:
+        cell = PUBLISHED["section_5_3_transfer_planner4"][task]["success"]
+    return "not in the paper" if cell is None else cell
+
+
+def paper_time(task: str, method: str) -> tuple | None:
+    """The paper's (mean, std) planning time in s (Table 2, Section 5.3), or None."""
+    k = PAPER_PLANNER.get(method)
+    if k is None:
+        return None
+    t = PUBLISHED["table2_time_s"].get(k, {}).get(task)
+    if t is None and k == "4":
+        t = PAPER_TRANSFER_S.get(task)
+    return None if t is None else tuple(t)
+
+
 CUP_TASKS = ("retrieve_cup", "retrieve_cup_obstacle")
 
 
@@ -83,17 +107,18 @@ def table1(s: pd.DataFrame, tasks=PAPER_TASKS) -> str:
         cells = []
         for m, _ in cols:
             ours = _cell(s, t, m, lambda r: f"{r['success']}/{r['n']} ({r['timeout_s']:.0f} s)")
-            paper = "N/A" if (t in CUP_TASKS and m != "cbirrt-guiding-pose") else PAPER_CELL[m]
+            paper = paper_success(t, m)
             cells += [ours, paper]
         lines.append(f"| {t} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
 def table2(s: pd.DataFrame, tasks=PAPER_TASKS) -> str:
-    """Planning time of the successful trials: mean +- std (median), per task and planner."""
+    """Planning time of the successful trials, per task and planner: ours (mean +- std, median) and the
+    paper's (mean +- std), and for planner 4 how many times faster ours is (the paper's mean over ours)."""
     cols = _methods_present(s)
-    lines = ["| task | " + " | ".join(label for _, label in cols) + " | paper, planner (4) |",
-             "|---|" + "---|" * (len(cols) + 1)]
+    lines = ["| task | " + " | ".join(f"{label}: ours | paper" for _, label in cols) + " | (4): ours vs paper |",
+             "|---|" + "---|---|" * len(cols) + "---|"]
 
     def fmt(r):
         if r["success"] == 0:
@@ -101,24 +126,37 @@ def table2(s: pd.DataFrame, tasks=PAPER_TASKS) -> str:
         return f"{r['mean_s']:.2f} +- {r['std_s']:.2f} s (median {r['median_s']:.2f})"
 
     for t in tasks:
-        cells = [_cell(s, t, m, fmt) for m, _ in cols]
-        lines.append(f"| {t} | " + " | ".join(cells) + " | within 0.35-34.6 s |")
+        cells = []
+        for m, _ in cols:
+            p = paper_time(t, m)
+            cells += [_cell(s, t, m, fmt), "" if p is None else f"{p[0]:.3g} +- {p[1]:.3g} s"]
+        lines.append(f"| {t} | " + " | ".join(cells) + f" | {_speedup(s, t)} |")
     return "\n".join(lines) + "\n"
+
+
+def _speedup(s: pd.DataFrame, task: str) -> str:
+    """"Nx faster" (or slower) of planner 4's mean time against the paper's."""
+    r = s[(s["task"] == task) & (s["method"] == "cbirrt-guiding-pose")]
+    p = paper_time(task, "cbirrt-guiding-pose")
+    if r.empty or p is None or r.iloc[0]["success"] == 0:
+        return ""
+    x = p[0] / r.iloc[0]["mean_s"]
+    return f"{x:.1f}x faster" if x >= 1 else f"{1 / x:.1f}x slower"
 
 
 def transfer_table(s: pd.DataFrame) -> str:
     """Section 5.3: the method on the three transfer tasks, with the paper's times."""
-    lines = ["| task | success (ours) | time, ours: mean +- std (median) | time (paper) |",
-             "|---|---|---|---|"]
+    lines = ["| task | success (ours) | time, ours: mean +- std (median) | time (paper) | ours vs paper |",
+             "|---|---|---|---|---|"]
     for t in TRANSFER_TASKS:
         r = s[(s["task"] == t) & (s["method"] == "cbirrt-guiding-pose")]
         mean, std = PAPER_TRANSFER_S[t]
         if r.empty:
-            lines.append(f"| {t} | not run | | {mean:.2f} +- {std:.2f} s |")
+            lines.append(f"| {t} | not run | | {mean:.2f} +- {std:.2f} s | |")
             continue
         r = r.iloc[0]
         tm = "-" if r["success"] == 0 else f"{r['mean_s']:.2f} +- {r['std_s']:.2f} s ({r['median_s']:.2f})"
-        lines.append(f"| {t} | {r['success']}/{r['n']} | {tm} | {mean:.2f} +- {std:.2f} s |")
+        lines.append(f"| {t} | {r['success']}/{r['n']} | {tm} | {mean:.2f} +- {std:.2f} s | {_speedup(s, t)} |")
     return "\n".join(lines) + "\n"
 
 
@@ -189,10 +227,10 @@ def write_reports(df: pd.DataFrame, out_dir: Path, label: str = "") -> dict:
     files = {
         "table1": atomic_write_text(out_dir / "table1.md", "# Table 1: success count per task and planner\n\n"
                                     "Ours: solved and validated trials out of those run (timeout per trial). "
-                                    "Paper: its Table 1 as its text states it (50 trials each; 3 min for planner 4, "
-                                    "30 min for the baselines; ? = only in its table, not at hand here).\n" + note + "\n" + table1(s) + f"\n{prov}\n"),
+                                    "Paper: its Table 1 (50 trials of 3 min each; planners 1 and 2 also ran 10 trials "
+                                    "of 30 min per setup and solved one, remove_nut with planner 1 in 685 s).\n" + note + "\n" + table1(s) + f"\n{prov}\n"),
         "table2": atomic_write_text(out_dir / "table2.md", "# Table 2: planning time of the solved trials\n\n"
-                                    "Mean +- std (median) over the solved trials only.\n" + note + "\n" + table2(s) +
+                                    "Mean +- std (median) over the solved trials only; the paper's mean +- std beside ours.\n" + note + "\n" + table2(s) +
                                     f"\n{prov}\n"),
         "transfer": atomic_write_text(out_dir / "transfer.md", "# Section 5.3: transfer tasks\n\n" + note + "\n" +
                                       transfer_table(s) + f"\n{prov}\n"),
