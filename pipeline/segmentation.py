@@ -31,25 +31,16 @@ def tv_denoise(y: np.ndarray, lam: float) -> np.ndarray:
     twolam, minlam = 2.0 * lam, -lam
     while True:
         while k == n - 1:  # right boundary
+            # (kminus and kplus never fall below k0, so the stretches below are never empty)
             if umin < 0.0:  # vmin too high: negative jump
-                while True:
-                    x[k0] = vmin
-                    k0 += 1
-                    if k0 > kminus:
-                        break
-                k = kminus = k0
-                vmin = yl[k]
-                umin = lam
+                x[k0:kminus + 1] = vmin
+                k = k0 = kminus = kminus + 1
+                vmin, umin = yl[k], lam
                 umax = vmin + umin - vmax
             elif umax > 0.0:  # vmax too low: positive jump
-                while True:
-                    x[k0] = vmax
-                    k0 += 1
-                    if k0 > kplus:
-                        break
-                k = kplus = k0
-                vmax = yl[k]
-                umax = minlam
+                x[k0:kplus + 1] = vmax
+                k = k0 = kplus = kplus + 1
+                vmax, umax = yl[k], minlam
                 umin = vmax + umax - vmin
             else:
                 vmin += umin / (k - k0 + 1)
