@@ -27,6 +27,7 @@ setup(
         "toppra>=0.6",
         "ruckig>=0.12",
         "opencv-python-headless>=4.8",
+        "imageio-ffmpeg>=0.5",
         "filterpy>=1.4.5",
         "pandas>=2.0",
         "example-robot-data>=4.1",

@@ -104,6 +104,7 @@ class ExecutionReport:
     video: Path | None = None
     keyframes: Path | None = None
     n_frames: int = 0
+    video_codec: str | None = None  # "h264", or "mp4v" where the bundled ffmpeg has no libx264
 
 
 @dataclass
@@ -384,9 +385,10 @@ def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Pat
             rec = _Recorder(task, cfg, _n_steps(task, traj, cfg), out_dir, ghost_world)
         m = _run(task, traj, cfg, rig, rec, progress)
         n_frames = 0 if rec is None or rec.writer is None else rec.writer.n_frames
+        codec = None if rec is None or rec.writer is None else rec.writer.codec
         video, keys = (None, None) if rec is None else rec.finish()
         fails = _verdict(task, cfg, m)
-        return ExecutionReport(not fails, "; ".join(fails), m, video, keys, n_frames)
+        return ExecutionReport(not fails, "; ".join(fails), m, video, keys, n_frames, codec)
     except pb.error as e:
         raise ExecutionError(f"{task.name}: PyBullet failed during execution: {e}") from e
     finally:

@@ -83,6 +83,7 @@ class ExecutionSummary:
     reason: str
     metrics: ExecutionMetrics | None
     n_frames: int
+    video_codec: str | None = None
 
 
 @dataclass
@@ -184,7 +185,7 @@ def _execute(task, learned, traj: Trajectory, cfg: RunConfig, out: Path, rep: Ru
     ghost = np.einsum("ij,njk->nik", task.T_world_ref, learned.T_ref_obj)[:, :3, 3]
     ex = execute(task, traj, ExecConfig(video=cfg.video), out, ghost_world=ghost,
                  progress=(lambda d, n: bar("execute", d, n)) if bar else None)
-    rep.execution = ExecutionSummary(ex.success, ex.reason, ex.metrics, ex.n_frames)
+    rep.execution = ExecutionSummary(ex.success, ex.reason, ex.metrics, ex.n_frames, ex.video_codec)
     if ex.video:
         rep.artefacts["video"] = str(ex.video)
     if ex.keyframes:
@@ -195,7 +196,7 @@ def _execute(task, learned, traj: Trajectory, cfg: RunConfig, out: Path, rep: Ru
         f"{m.goal_error_deg:.2f} deg, max penetration {m.max_penetration_mm:.2f} mm"
         + (f", rests {m.rest_error_mm:.2f} mm from the goal after release" if m.rest_error_mm is not None else "")
         + (f", max tilt {m.max_tilt_deg:.1f} deg" if m.max_tilt_deg is not None else "")
-        + (f"; video {ex.n_frames} frames" if ex.video else ""))
+        + (f"; video {ex.n_frames} frames ({ex.video_codec})" if ex.video else ""))
     if not ex.success:
         raise StageError(Stage.EXECUTE, ex.reason)
 

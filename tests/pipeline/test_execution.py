@@ -119,7 +119,9 @@ def test_a_nut_released_in_free_air_falls_and_fails():
 
 
 def test_video_writer_round_trip(tmp_path):
-    from pipeline.video import VideoWriter, compose_frame, read_video
+    import imageio_ffmpeg
+
+    from pipeline.video import H264, VideoWriter, compose_frame, h264_available, read_video
     from tasks import build_scene, get_task
     from tasks.render import render
 
@@ -132,9 +134,15 @@ def test_video_writer_round_trip(tmp_path):
     finally:
         pb.disconnect(c)
     w = VideoWriter(tmp_path / "v.mp4", 10, (160, 120))
+    assert w.codec == H264 or not h264_available()
     for k in range(12):
         w.write(compose_frame(main, inset, [f"frame {k}"]))
     path = w.close()
+    if w.codec == H264:  # what browsers play: H.264 in yuv420p, the index ahead of the data (+faststart)
+        meta = next(imageio_ffmpeg.read_frames(str(path)))
+        assert meta["codec"].startswith("h264") and "yuv420p" in meta["pix_fmt"], meta
+        data = path.read_bytes()
+        assert data.find(b"moov") < data.find(b"mdat")
     frames = read_video(path)
     assert len(frames) == 12
     assert all(f.shape == (120, 160, 3) for f in frames)
