@@ -39,9 +39,9 @@ setup(
         "tqdm>=4.60",
     ],
     extras_require={
-        "test": ["pytest>=7", "hypothesis>=6.80"],
+        "test": ["pytest>=7", "hypothesis>=6.80", "playwright>=1.40"],
         "bench": ["cvxpy>=1.3"],
-        "dev": ["pytest>=7", "hypothesis>=6.80", "cvxpy>=1.3"],
+        "dev": ["pytest>=7", "hypothesis>=6.80", "playwright>=1.40", "cvxpy>=1.3"],
     },
     entry_points={
         "console_scripts": [

@@ -21,10 +21,12 @@ from .cache import LearnSettings, cached_learn
 from .demonstration import load_demonstration
 from .errors import PipelineError, StageError
 from .execution import ExecConfig, ExecutionMetrics, execute
+from .html_report import write_run_page
 from .plan_stage import plan_task
 from .planning import CBiRRTConfig, Method, PlanStatus, uses_pose_constraint, validate_path
 from .plots import plot_ratio, plot_tsrs
 from .retiming import RetimeConfig, Retimer, Trajectory, retime
+from .sources import git_commit
 
 __all__ = ["Stage", "RunConfig", "PlanningSummary", "RetimingSummary", "ExecutionSummary", "RunReport",
            "run_task"]
@@ -92,6 +94,9 @@ class RunReport:
 
     task: str
     out_dir: str
+    seed: int = 0
+    robot: str = "pr2"
+    commit: str = ""
     success: bool = False
     failed_stage: Stage | None = None
     reason: str = ""
@@ -209,9 +214,10 @@ def run_task(task_name: str, out_dir: Path, cfg: RunConfig = RunConfig(), say=pr
     task = get_task(task_name)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    rep = RunReport(task=task.name, out_dir=str(out))
+    rep = RunReport(task=task.name, out_dir=str(out), seed=cfg.seed, commit=git_commit())
     clock = _Clock(rep)
     t_all = time.perf_counter()
+    learned = None
     try:
         demo, demo_file = _demonstration(task, cfg, clock, say)
         clock.start(Stage.LEARN)
@@ -233,9 +239,18 @@ def run_task(task_name: str, out_dir: Path, cfg: RunConfig = RunConfig(), say=pr
         raise
     finally:
         rep.timings_s["total"] = round(time.perf_counter() - t_all, 3)
-        rep.artefacts["report"] = str(out / "report.json")
+        rep.artefacts.update(report=str(out / "report.json"), page=str(out / "report.html"))
         atomic_write_json(out / "report.json", asdict(rep))
+        _write_page(rep, learned, out)
     return rep
+
+
+def _write_page(rep: RunReport, learned, out: Path) -> None:
+    """report.html beside report.json; a failure here is logged, never raised over the run's own outcome."""
+    try:
+        write_run_page(rep, learned, out, rep.robot, rep.seed, rep.commit)
+    except Exception as e:  # noqa: BLE001 - the page is a view of report.json, which is already written
+        log.warning("%s: report.html not written: %s: %s", out, type(e).__name__, e)
 
 
 def _write_path(path: Path, q: np.ndarray) -> Path:

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import subprocess
 from pathlib import Path
 
-__all__ = ["PACKAGES", "import_graph", "import_closure", "content_hash"]
+__all__ = ["PACKAGES", "import_graph", "import_closure", "content_hash", "git_commit"]
 
 #: The project's own packages; imports of anything else are not followed.
 PACKAGES = ("mocap_io", "robots", "tasks", "pipeline")
@@ -97,3 +98,17 @@ def content_hash(files: list[Path], root: Path) -> str:
         h.update(Path(f).read_bytes())
         h.update(b"\0")
     return h.hexdigest()[:16]
+
+
+def git_commit(root: Path | None = None) -> str:
+    """The commit of the package's checkout ("+dirty" with local changes to tracked files), or "unknown"
+    (an installed copy without git)."""
+    root = Path(__file__).resolve().parents[1] if root is None else Path(root)
+    try:
+        c = subprocess.run(["git", "-C", str(root), "rev-parse", "--short=10", "HEAD"], capture_output=True,
+                           text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+        return (c + ("+dirty" if dirty else "")) if c else "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"

@@ -19,7 +19,8 @@ LAYERS = {
     4.1: ("pipeline.demonstration", "pipeline.pose_constraint", "pipeline.guiding", "pipeline.segmentation",
           "pipeline.exploration", "pipeline.learning", "pipeline.reachability", "pipeline.plots"),
     4.2: ("pipeline.planning",),
-    5: ("pipeline.plan_stage", "pipeline.retiming", "pipeline.video", "pipeline.execution", "pipeline.cache"),
+    5: ("pipeline.plan_stage", "pipeline.retiming", "pipeline.video", "pipeline.execution", "pipeline.cache",
+        "pipeline.html_report"),
     6: ("pipeline.run",),
     7: ("pipeline.cli", "pipeline.benchmarks"),
 }

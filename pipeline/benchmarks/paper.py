@@ -16,7 +16,6 @@ from __future__ import annotations
 import io
 import logging
 import os
-import subprocess
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,11 +28,12 @@ from mocap_io.atomic import atomic_write_bytes
 from tasks import TASK_NAMES, get_task
 from ..cache import VERSION, LearnSettings, learned_for_task
 from ..errors import PipelineError
+from ..sources import git_commit
 from ..planning.api import METHODS
 from .planning import trial_row
 from .report import COLUMNS
 
-__all__ = ["BenchmarkConfig", "QUICK", "run_benchmark", "read_trials", "trial_plan", "git_commit", "TRIALS_FILE"]
+__all__ = ["BenchmarkConfig", "QUICK", "run_benchmark", "read_trials", "trial_plan", "TRIALS_FILE"]
 
 log = logging.getLogger(__name__)
 TRIALS_FILE = "trials.parquet"
@@ -78,19 +78,6 @@ def trial_plan(cfg: BenchmarkConfig, extra: dict | None = None) -> list[tuple[st
                 if m not in methods and t in tasks:
                     out.append((t, m, s))
     return out
-
-
-def git_commit() -> str:
-    """The commit of the package's checkout ("+dirty" with local changes), or "unknown"."""
-    root = Path(__file__).resolve().parents[2]
-    try:
-        c = subprocess.run(["git", "-C", str(root), "rev-parse", "--short=10", "HEAD"], capture_output=True,
-                           text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=10).stdout.strip()
-        return (c + ("+dirty" if dirty else "")) if c else "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 def read_trials(out_dir: Path) -> pd.DataFrame:

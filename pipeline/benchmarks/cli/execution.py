@@ -9,7 +9,8 @@ import json
 from pathlib import Path
 
 from mocap_io.atomic import atomic_write_text
-from pipeline.benchmarks.paper import cpu_times, git_commit, steal_share
+from pipeline.benchmarks.paper import cpu_times, steal_share
+from pipeline.sources import git_commit
 from pipeline.benchmarks.execution import bench_run_dir
 from pipeline.errors import StageError
 from pipeline.run import RunConfig, run_task

@@ -12,7 +12,7 @@ import sys
 
 from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_text
-from pipeline.benchmarks.paper import git_commit
+from pipeline.sources import git_commit
 from pipeline.learning import load_learned
 from pipeline.plan_stage import plan_task
 from pipeline.planning import CBiRRTConfig
