@@ -101,7 +101,8 @@ def _numbers_section(rep) -> str:
         r = rep.retiming
         rows += [["retiming", "retimer", str(r.retimer)], ["retiming", "trajectory (s)", r.duration_s]]
         for k, x in (r.limit_ratios or {}).items():
-            rows.append(["retiming", f"largest {k.replace('_', ' ')}", x])
+            label = "position beyond the limits (rad)" if k == "position_excess_rad" else f"largest {k} / limit"
+            rows.append(["retiming", label, x])
     if rep.execution is not None and rep.execution.metrics is not None:
         m = rep.execution.metrics
         for k in ("goal_error_mm", "goal_error_deg", "rest_error_mm", "rest_error_deg", "max_penetration_mm",
