@@ -37,17 +37,19 @@ setup(
         "pyarrow>=14",
         "polars>=1.0",
         "tqdm>=4.60",
+        "pyyaml>=6",
     ],
     extras_require={
-        "test": ["pytest>=7", "hypothesis>=6.80", "playwright>=1.40"],
+        "test": ["pytest>=7", "hypothesis>=6.80", "playwright>=1.40", "sstsr>=4"],
         "bench": ["cvxpy>=1.3"],
-        "dev": ["pytest>=7", "hypothesis>=6.80", "playwright>=1.40", "cvxpy>=1.3"],
+        "dev": ["pytest>=7", "hypothesis>=6.80", "playwright>=1.40", "sstsr>=4", "cvxpy>=1.3"],
     },
     entry_points={
         "console_scripts": [
             "lfd-run = pipeline.cli.run_task:main",
             "lfd-learn = pipeline.cli.learn:main",
             "lfd-plan = pipeline.cli.plan:main",
+            "lfd-export-tsr = pipeline.cli.export_tsr:main",
             "lfd-show = pipeline.cli.show_task:main",
             "lfd-make-demos = pipeline.cli.make_demos:main",
             "lfd-collision-pairs = pipeline.cli.collision_pairs:main",
