@@ -38,6 +38,7 @@ setup(
         "polars>=1.0",
         "tqdm>=4.60",
         "pyyaml>=6",
+        "rerun-sdk>=0.46",
     ],
     extras_require={
         "test": ["pytest>=7", "hypothesis>=6.80", "playwright>=1.40", "sstsr>=4"],

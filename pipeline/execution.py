@@ -105,6 +105,8 @@ class ExecutionReport:
     keyframes: Path | None = None
     n_frames: int = 0
     video_codec: str | None = None  # "h264", or "mp4v" where the bundled ffmpeg has no libx264
+    object_times_s: np.ndarray | None = None  # (n,): the executed motion, sampled at the video's rate
+    object_poses: np.ndarray | None = None  # (n, 4, 4) T_world_object at those times
 
 
 @dataclass
@@ -340,15 +342,17 @@ def _n_steps(task, traj: Trajectory, cfg: ExecConfig) -> int:
     return int(np.ceil(t_total * cfg.physics_hz))
 
 
-def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: _Recorder | None, progress) -> ExecutionMetrics:
+def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: _Recorder | None, progress, track: list):
     """The control loop: the trajectory, then ``settle_s`` holding at its end, then (tasks that let go)
-    the release and ``release_settle_s`` standing by. The goal error is measured when the settling ends."""
+    the release and ``release_settle_s`` standing by. The goal error is measured when the settling ends.
+    ``track`` receives (time, T_world_object) at the video's frame rate. Returns the metrics."""
     c = rig.scene.robot.client
     dt = 1.0 / cfg.physics_hz
     t_traj = traj.duration_s
     n_steps = _n_steps(task, traj, cfg)
     mon = _Monitor(task, rig, max_tilt=_tilt_deg(rig.T_obj0))
     phase, goal_err, hold = Phase.MOVING, None, np.zeros(len(rig.scene.robot.arm_joints))
+    every = max(1, int(round(cfg.physics_hz / cfg.fps)))
     t_wall = time.perf_counter()
     for k in range(n_steps):
         t = k * dt
@@ -365,6 +369,8 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: _Recorder | No
                     phase = Phase.HOLDING
         _control_step(rig, cfg, q_cmd, qd_cmd)
         mon.step(phase, q_cmd, t <= t_traj)
+        if k % every == 0:
+            track.append((t, _object_pose(rig)))
         if rec is not None:
             rec.step(c, k, t, phase)
         if progress is not None and k % 60 == 0:
@@ -383,12 +389,14 @@ def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Pat
         rig = _setup(task, traj, cfg, c)
         if cfg.video:
             rec = _Recorder(task, cfg, _n_steps(task, traj, cfg), out_dir, ghost_world)
-        m = _run(task, traj, cfg, rig, rec, progress)
+        track: list = []
+        m = _run(task, traj, cfg, rig, rec, progress, track)
         n_frames = 0 if rec is None or rec.writer is None else rec.writer.n_frames
         codec = None if rec is None or rec.writer is None else rec.writer.codec
         video, keys = (None, None) if rec is None else rec.finish()
         fails = _verdict(task, cfg, m)
-        return ExecutionReport(not fails, "; ".join(fails), m, video, keys, n_frames, codec)
+        return ExecutionReport(not fails, "; ".join(fails), m, video, keys, n_frames, codec,
+                               np.array([t for t, _ in track]), np.array([T for _, T in track]))
     except pb.error as e:
         raise ExecutionError(f"{task.name}: PyBullet failed during execution: {e}") from e
     finally:

@@ -23,8 +23,9 @@ from .errors import PipelineError, StageError
 from .execution import ExecConfig, ExecutionMetrics, execute
 from .html_report import write_run_page
 from .plan_stage import plan_task
-from .planning import CBiRRTConfig, Method, PlanStatus, uses_pose_constraint, validate_path
+from .planning import CBiRRTConfig, Method, PlanStatus, object_pose, uses_pose_constraint, validate_path
 from .plots import plot_ratio, plot_tsrs
+from .recording import write_recording
 from .retiming import RetimeConfig, Retimer, Trajectory, retime
 from .sources import git_commit
 
@@ -56,6 +57,7 @@ class RunConfig:
     demo: str | None = None
     moving_body: str | None = None
     reference_body: str | None = None
+    record: bool = False  # write run.rrd, a 3D recording for the Rerun viewer
 
     def learn_settings(self) -> LearnSettings:
         return LearnSettings(seed=self.seed, workers=self.workers, moving_body=self.moving_body,
@@ -150,8 +152,9 @@ def _learn(task, demo, demo_file: Path, cfg: RunConfig, out: Path, rep: RunRepor
     return learned
 
 
-def _plan_and_retime(task, learned, cfg: RunConfig, out: Path, rep: RunReport, clock: _Clock, say) -> Trajectory:
-    """Plan, then retime the path with its validation as the corridor (both on one scene)."""
+def _plan_and_retime(task, learned, cfg: RunConfig, out: Path, rep: RunReport, clock: _Clock, say):
+    """Plan, then retime the path with its validation as the corridor (both on one scene). Returns the
+    trajectory and the planned object poses (N, 4, 4)."""
     c = pb.connect(pb.DIRECT)
     try:
         tp = plan_task(task, learned, cfg.method, replace(CBiRRTConfig(), timeout_s=cfg.planning_timeout_s),
@@ -172,6 +175,7 @@ def _plan_and_retime(task, learned, cfg: RunConfig, out: Path, rep: RunReport, c
             v = validate_path(prob, q[idx], constraints=cons)
             return v.ok, v.reason
 
+        planned_T = np.array([object_pose(prob, q) for q in res.path])
         L = tp.scene.robot.limits
         traj = retime(res.path, L.velocity, RetimeConfig(retimer=cfg.retimer), validate=corridor,
                       lower=L.lower, upper=L.upper, continuous=L.continuous)
@@ -183,10 +187,11 @@ def _plan_and_retime(task, learned, cfg: RunConfig, out: Path, rep: RunReport, c
     clock.stop()
     say(f"[4/5] retime: {traj.retimer}, {traj.duration_s:.1f} s trajectory, max limit ratios "
         f"v {traj.limit_ratios['velocity']:.2f} a {traj.limit_ratios['acceleration']:.2f}")
-    return traj
+    return traj, planned_T
 
 
-def _execute(task, learned, traj: Trajectory, cfg: RunConfig, out: Path, rep: RunReport, clock: _Clock, say, bar):
+def _execute(task, learned, traj: Trajectory, planned_T, cfg: RunConfig, out: Path, rep: RunReport, clock: _Clock,
+             say, bar):
     ghost = np.einsum("ij,njk->nik", task.T_world_ref, learned.T_ref_obj)[:, :3, 3]
     ex = execute(task, traj, ExecConfig(video=cfg.video), out, ghost_world=ghost,
                  progress=(lambda d, n: bar("execute", d, n)) if bar else None)
@@ -195,6 +200,9 @@ def _execute(task, learned, traj: Trajectory, cfg: RunConfig, out: Path, rep: Ru
         rep.artefacts["video"] = str(ex.video)
     if ex.keyframes:
         rep.artefacts["keyframes"] = str(ex.keyframes)
+    if cfg.record:
+        rep.artefacts["recording"] = str(write_recording(out / "run.rrd", task, learned, planned_T,
+                                                         (ex.object_times_s, ex.object_poses)))
     clock.stop()
     m = ex.metrics
     say(f"[5/5] execute: {'success' if ex.success else 'FAILED'}; goal error {m.goal_error_mm:.2f} mm / "
@@ -223,9 +231,9 @@ def run_task(task_name: str, out_dir: Path, cfg: RunConfig = RunConfig(), say=pr
         clock.start(Stage.LEARN)
         learned = _learn(task, demo, demo_file, cfg, out, rep, clock, say, bar)
         clock.start(Stage.PLAN)
-        traj = _plan_and_retime(task, learned, cfg, out, rep, clock, say)
+        traj, planned_T = _plan_and_retime(task, learned, cfg, out, rep, clock, say)
         clock.start(Stage.EXECUTE)
-        _execute(task, learned, traj, cfg, out, rep, clock, say, bar)
+        _execute(task, learned, traj, planned_T, cfg, out, rep, clock, say, bar)
         rep.success = True
     except StageError as e:
         rep.failed_stage, rep.reason = Stage(e.stage), e.reason

@@ -20,7 +20,7 @@ LAYERS = {
           "pipeline.exploration", "pipeline.learning", "pipeline.reachability", "pipeline.plots"),
     4.2: ("pipeline.planning",),
     5: ("pipeline.plan_stage", "pipeline.retiming", "pipeline.video", "pipeline.execution", "pipeline.cache",
-        "pipeline.html_report", "pipeline.tsr_export"),
+        "pipeline.html_report", "pipeline.tsr_export", "pipeline.recording"),
     6: ("pipeline.run",),
     7: ("pipeline.cli", "pipeline.benchmarks"),
 }

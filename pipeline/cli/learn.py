@@ -20,6 +20,7 @@ from ..errors import PipelineError
 from ..learning import LearnConfig, learn
 from ..plots import plot_ratio, plot_tsrs
 from ..reachability import tsr_reachability
+from ..recording import write_recording
 
 __all__ = ["main"]
 
@@ -34,6 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--reference-body", default=None, help="rigid body name of the reference object in --demo")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2, help="exploration worker processes (default 2)")
+    ap.add_argument("--record", action="store_true", help="also write run.rrd, a 3D recording (scene, demonstration, "
+                    "the samples of Fig. 4, the guiding TSRs) for the Rerun viewer")
     a = ap.parse_args(argv)
     if a.workers < 1:
         ap.error("--workers must be at least 1")
@@ -65,13 +68,16 @@ def main(argv: list[str] | None = None) -> int:
         passage = json.loads(demo_truth_path(learn_task.name).read_text())["passage_time_s"]
     plot_ratio(L, a.out / "ratio.png", passage)
     plot_tsrs(L, a.out / "tsr.png")
+    if a.record:
+        write_recording(a.out / "run.rrd", learn_task, L)
     segs = ", ".join(f"[{L.times_s[s]:.2f}, {L.times_s[min(e, len(L.times_s) - 1)]:.2f}] s "
                      f"{'free' if tsr is None else 'TSR'}" for (s, e), tsr in L.guiding_ref)
     print(f"{a.task}: {len(L.segments)} segments: {segs}")
     print("reachable fraction of each guiding TSR (IK with the grasp): " +
           ", ".join("free" if r is None else f"{r:.0%}" for r in L.meta["tsr_reachable_fraction"]))
     print(f"learning {L.timings_s['total']:.1f} s ({', '.join(f'{k} {v:.1f}' for k, v in L.timings_s.items() if k != 'total')}), "
-          f"{L.meta['n_checks']} collision checks; wrote {a.out}/learned.json, ratio.png, tsr.png "
+          f"{L.meta['n_checks']} collision checks; wrote {a.out}/learned.json, ratio.png, tsr.png"
+          + (", run.rrd" if a.record else "") + " "
           f"({time.time() - t0:.1f} s wall)")
     return 0
 

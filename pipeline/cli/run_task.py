@@ -38,6 +38,8 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--moving-body", default=None, help="rigid body name of the moving object in --demo")
     ap.add_argument("--reference-body", default=None, help="rigid body name of the reference object in --demo")
     ap.add_argument("--fresh", action="store_true", help="ignore the cached learned constraints")
+    ap.add_argument("--record", action="store_true", help="also write run.rrd, a 3D recording of the run for the "
+                    "Rerun viewer (rerun run.rrd)")
     return ap
 
 
@@ -95,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     out = a.out or Path("runs") / f"{a.task}-{time.strftime('%Y%m%d-%H%M%S')}"
     cfg = RunConfig(seed=a.seed, method=a.method, retimer=a.retimer, video=not a.no_video,
                     planning_timeout_s=a.timeout_s, fresh=a.fresh, demo=None if a.demo is None else str(a.demo),
-                    moving_body=a.moving_body, reference_body=a.reference_body)
+                    moving_body=a.moving_body, reference_body=a.reference_body, record=a.record)
     prog = _Progress()
     t0 = time.time()
     print(f"{a.task}: writing into {out}/", flush=True)

@@ -114,7 +114,7 @@ def test_run_task_succeeds_end_to_end(tmp_path, capsys):
     """The main job's success path, without the video: every stage runs, report.json says so, and every
     artefact it names exists."""
     out = tmp_path / "run"
-    code, stdout, err = call(run_task.main, "retrieve_cup", "--out", out, "--no-video", capsys=capsys)
+    code, stdout, err = call(run_task.main, "retrieve_cup", "--out", out, "--no-video", "--record", capsys=capsys)
     assert code == 0, err
     rep = json.loads((out / "report.json").read_text())
     assert rep["success"] and rep["failed_stage"] is None and rep["reason"] == ""
@@ -125,5 +125,8 @@ def test_run_task_succeeds_end_to_end(tmp_path, capsys):
     assert rep["execution"]["success"] and m["goal_error_mm"] < 2.0 and m["max_tilt_deg"] <= m["tilt_limit_deg"]
     for name, f in rep["artefacts"].items():
         assert Path(f).exists(), name
-    assert {"learned", "path", "trajectory", "report"} <= set(rep["artefacts"])
+    assert {"learned", "path", "trajectory", "report", "page", "recording"} <= set(rep["artefacts"])
+    from tests.pipeline.test_recording import entities
+
+    assert {"/plan/path", "/execution/object", "/world/reference"} <= entities(out / "run.rrd")
     assert "[5/5] execute: success" in stdout
