@@ -9,6 +9,7 @@ one trial (remove_nut, planner 1, 685 s).
 """
 from __future__ import annotations
 
+import html
 import io
 from pathlib import Path
 
@@ -189,7 +190,7 @@ def plot_times(df: pd.DataFrame, path: Path) -> Path:
     uniq: dict = {}
     for lab, h in zip(labels, handles):  # the first artist of each method (a dot where it solved any)
         uniq.setdefault(lab, h)
-    ax.legend(uniq.values(), uniq.keys(), fontsize=8, loc="upper left")
+    ax.legend(uniq.values(), uniq.keys(), fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # beside the plot: the timeouts sit at the top
     ax.set_yscale("log")
     ax.set_xticks(range(len(tasks)))
     ax.set_xticklabels([t.replace("_", "\n") for t in tasks], fontsize=8)
@@ -241,4 +242,42 @@ def write_reports(df: pd.DataFrame, out_dir: Path, label: str = "") -> dict:
                                        + breakdown_markdown(breakdown(df)) + f"\n{prov}\n"),
     }
     files["times"] = plot_times(df, out_dir / "times.png")
+    files["page"] = write_page(out_dir, [files[k] for k in ("table1", "table2", "transfer", "breakdown")], "times.png")
     return {k: str(v) for k, v in files.items()}
+
+
+def _md_to_html(md: str) -> str:
+    """The tables' markdown as HTML: headings, paragraphs and pipe tables (all this module writes)."""
+    out, rows = [], []
+
+    def flush():
+        if rows:
+            head, body = rows[0], [r for r in rows[1:] if not set("".join(r)) <= set("-: ")]
+            out.append("<table><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in head) + "</tr>"
+                       + "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in body)
+                       + "</table>")
+            rows.clear()
+
+    for line in md.splitlines():
+        if line.startswith("|"):
+            rows.append([c.strip() for c in line.strip().strip("|").split("|")])
+            continue
+        flush()
+        if line.startswith("# "):
+            out.append(f"<h2>{html.escape(line[2:])}</h2>")
+        elif line.strip():
+            out.append(f"<p>{html.escape(line)}</p>")
+    flush()
+    return "\n".join(out)
+
+
+def write_page(out_dir: Path, tables: list, plot: str) -> Path:
+    """``report.html``: the tables and the plot on one page that opens from the file system."""
+    body = "\n".join(_md_to_html(Path(t).read_text()) for t in tables)
+    css = ("body{font-family:system-ui,sans-serif;margin:2em auto;max-width:80em;padding:0 1em;color:#222}"
+           "table{border-collapse:collapse;margin:.6em 0}td,th{border:1px solid #ccc;padding:.2em .5em}"
+           "th{background:#f3f3f3}img{max-width:100%;border:1px solid #ccc}")
+    page = (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>Planning benchmark</title>'
+            f"<style>{css}</style></head><body><h1>Planning benchmark</h1>"
+            f'<img alt="planning times" src="{html.escape(plot)}">\n{body}</body></html>\n')
+    return atomic_write_text(Path(out_dir) / "report.html", page)
