@@ -1,0 +1,58 @@
+"""What the browser-playable video costs: the same frames encoded as H.264 (the bundled ffmpeg's libx264)
+and as OpenCV's MPEG-4 Part 2 (``mp4v``, what the video was before), alternating, in one process."""
+from __future__ import annotations
+
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.bullet import pb
+from tasks import build_scene, get_task
+from tasks.render import render
+from ..sources import git_commit
+from ..video import H264, MP4V, VideoWriter, compose_frame
+
+__all__ = ["video_benchmark"]
+
+
+def _frames(task_name: str, n: int, size_wh=(640, 480)) -> list[np.ndarray]:
+    """``n`` execution-like frames: the task's scene from its camera, the close-up inset, the captions,
+    with the object moved a little from frame to frame (so the encoder has motion to code)."""
+    task = get_task(task_name)
+    c = pb.connect(pb.DIRECT)
+    try:
+        scene = build_scene(task, c, with_robot=True, for_rendering=True)
+        out = []
+        for k in range(n):
+            T = task.T_world_start.copy()
+            T[:3, 3] += [0.002 * k, 0.0, 0.001 * k]
+            scene.set_object_pose(T)
+            main = render(c, task.camera, *size_wh)
+            inset = render(c, task.close_camera, 256, 192)
+            out.append(compose_frame(main, inset, [f"{task_name}  t = {k / 30:5.2f} s", "moving"]))
+        return out
+    finally:
+        pb.disconnect(c)
+
+
+def video_benchmark(task_name: str = "hang_tire", n_frames: int = 180, repeats: int = 5) -> dict:
+    frames = _frames(task_name, n_frames)
+    times = {H264: [], MP4V: []}
+    sizes = {}
+    with tempfile.TemporaryDirectory() as d:
+        for r in range(repeats):
+            for codec in ((H264, MP4V) if r % 2 == 0 else (MP4V, H264)):
+                t0 = time.perf_counter()
+                w = VideoWriter(Path(d) / f"{codec}.mp4", 30.0, frames[0].shape[1::-1], codec=codec)
+                for f in frames:
+                    w.write(f)
+                p = w.close()
+                times[codec].append(time.perf_counter() - t0)
+                sizes[codec] = p.stat().st_size
+    return {"task": task_name, "frames": n_frames, "size_wh": list(frames[0].shape[1::-1]), "repeats": repeats,
+            "encode_s": {k: {"best": min(v), "median": float(np.median(v)), "all": v} for k, v in times.items()},
+            "file_bytes": sizes, "h264_over_mp4v_median": float(np.median(times[H264]) / np.median(times[MP4V])),
+            "commit": git_commit(), "machine": f"{platform.node()} {platform.machine()}"}
