@@ -56,6 +56,7 @@ class ExecConfig:
     rest_tol_deg: float = 3.0
     max_penetration_m: float = 0.002
     video: bool = True
+    video_codec: str | None = None  # None: H.264 where the bundled ffmpeg has it, else mp4v
     fps: float = 30.0
     size_wh: tuple = (640, 480)
     inset_wh: tuple = (256, 192)
@@ -260,7 +261,8 @@ class _Recorder:
         self.out_dir = out_dir
         self.writer = None
         if out_dir is not None:
-            self.writer = VideoWriter(Path(out_dir) / "execution.mp4", cfg.physics_hz / self.frame_every, cfg.size_wh)
+            self.writer = VideoWriter(Path(out_dir) / "execution.mp4", cfg.physics_hz / self.frame_every, cfg.size_wh,
+                                      codec=cfg.video_codec)
         self.ghost_px = None
         if ghost_world is not None:
             px, ok = project(np.asarray(ghost_world), task.camera, *cfg.size_wh)

@@ -1,5 +1,7 @@
 """What the browser-playable video costs: the same frames encoded as H.264 (the bundled ffmpeg's libx264)
-and as OpenCV's MPEG-4 Part 2 (``mp4v``, what the video was before), alternating, in one process."""
+and as OpenCV's MPEG-4 Part 2 (``mp4v``, what the video was before), alternating, in one process; and
+the whole execution stage with its video in either codec on the same trajectory (ffmpeg encodes in its
+own process, beside the rendering)."""
 from __future__ import annotations
 
 import platform
@@ -12,6 +14,10 @@ import numpy as np
 from pipeline.bullet import pb
 from tasks import build_scene, get_task
 from tasks.render import render
+from ..cache import learned_for_task
+from ..execution import ExecConfig, execute
+from ..plan_stage import plan_task
+from ..retiming import RetimeConfig, retime
 from ..sources import git_commit
 from ..video import H264, MP4V, VideoWriter, compose_frame
 
@@ -38,7 +44,36 @@ def _frames(task_name: str, n: int, size_wh=(640, 480)) -> list[np.ndarray]:
         pb.disconnect(c)
 
 
-def video_benchmark(task_name: str = "hang_tire", n_frames: int = 180, repeats: int = 5) -> dict:
+def _trajectory(task):
+    """The task's default trajectory on the constraints in results/learned (seed 0)."""
+    root = Path(__file__).resolve().parents[2]
+    learned = learned_for_task(task, root / "results" / "learned" / (task.demo_task if task.transfer_of else task.name))
+    c = pb.connect(pb.DIRECT)
+    try:
+        tp = plan_task(task, learned.constraints, client=c)
+        L = tp.scene.robot.limits
+        return retime(tp.result.path, L.velocity, RetimeConfig(), lower=L.lower, upper=L.upper,
+                      continuous=L.continuous)
+    finally:
+        pb.disconnect(c)
+
+
+def execution_with_video(task_name: str, repeats: int = 3) -> dict:
+    """Seconds of the execution stage with its video, per codec, alternating (the same trajectory)."""
+    task = get_task(task_name)
+    traj = _trajectory(task)
+    out = {H264: [], MP4V: []}
+    with tempfile.TemporaryDirectory() as d:
+        for r in range(repeats):
+            for codec in ((H264, MP4V) if r % 2 == 0 else (MP4V, H264)):
+                t0 = time.perf_counter()
+                execute(task, traj, ExecConfig(video=True, video_codec=codec), Path(d) / codec)
+                out[codec].append(time.perf_counter() - t0)
+    return {k: {"best": min(v), "median": float(np.median(v)), "all": v} for k, v in out.items()}
+
+
+def video_benchmark(task_name: str = "hang_tire", n_frames: int = 180, repeats: int = 5,
+                    execution_repeats: int = 3) -> dict:
     frames = _frames(task_name, n_frames)
     times = {H264: [], MP4V: []}
     sizes = {}
@@ -55,4 +90,6 @@ def video_benchmark(task_name: str = "hang_tire", n_frames: int = 180, repeats: 
     return {"task": task_name, "frames": n_frames, "size_wh": list(frames[0].shape[1::-1]), "repeats": repeats,
             "encode_s": {k: {"best": min(v), "median": float(np.median(v)), "all": v} for k, v in times.items()},
             "file_bytes": sizes, "h264_over_mp4v_median": float(np.median(times[H264]) / np.median(times[MP4V])),
+            "execution_with_video_s": (ex := execution_with_video(task_name, execution_repeats)),
+            "execution_h264_over_mp4v_median": ex[H264]["median"] / ex[MP4V]["median"],
             "commit": git_commit(), "machine": f"{platform.node()} {platform.machine()}"}

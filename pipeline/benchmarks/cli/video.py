@@ -21,5 +21,8 @@ def main(argv: list[str] | None = None) -> int:
     e = r["encode_s"]
     print(f"{a.frames} frames {r['size_wh'][0]}x{r['size_wh'][1]}: h264 {e['h264']['median']:.2f} s "
           f"({r['file_bytes']['h264'] // 1024} KiB), mp4v {e['mp4v']['median']:.2f} s "
-          f"({r['file_bytes']['mp4v'] // 1024} KiB), median ratio {r['h264_over_mp4v_median']:.2f}; wrote {a.out}")
+          f"({r['file_bytes']['mp4v'] // 1024} KiB), median ratio {r['h264_over_mp4v_median']:.2f}")
+    x = r["execution_with_video_s"]
+    print(f"execution stage with video: h264 {x['h264']['median']:.1f} s, mp4v {x['mp4v']['median']:.1f} s "
+          f"(median ratio {r['execution_h264_over_mp4v_median']:.3f}); wrote {a.out}")
     return 0
