@@ -130,3 +130,51 @@ def test_bad_arguments_exit_2_with_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "cannot be read" in err and [ln for ln in err.splitlines() if ln.startswith("error:")] == [err.strip()]
     assert (tmp_path / "trials.parquet").read_text() == "not parquet"  # never overwritten
+
+
+def test_a_worker_killed_in_a_trial_loses_nothing_and_duplicates_nothing(tmp_path):
+    """A dask worker process killed (SIGKILL) in the middle of its trial: its nanny starts a new one, the
+    scheduler runs the trial again, and the rows come out complete and unique."""
+    import psutil
+
+    dask = str(Path(sys.executable).parent / "dask")
+    port = _free_port()
+    addr = f"tcp://127.0.0.1:{port}"
+    env = _env()
+    env["DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"] = "False"
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)]
+    try:
+        time.sleep(3)
+        procs.append(subprocess.Popen([dask, "worker", addr, "--nthreads", "1", "--nworkers", "2", "--no-dashboard"],
+                                      env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                      start_new_session=True))
+        args = SCRIPT + TINY + ["--methods", "cbirrt-guiding-pose", "--trials", "6", "--scheduler", addr,
+                                "--out", str(tmp_path)]
+        bench = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        f = tmp_path / "trials.parquet"
+        t0 = time.time()
+        killed = None
+        while time.time() - t0 < 240 and killed is None and bench.poll() is None:
+            if f.exists() and len(pd.read_parquet(f)) >= 1:  # trials are running on both workers now
+                # the worker processes: the nannies' spawned children (not their resource trackers)
+                workers = [c for c in psutil.Process(procs[1].pid).children(recursive=True)
+                           if "spawn_main" in " ".join(c.cmdline())]
+                if workers:
+                    killed = workers[0].pid
+                    os.kill(killed, signal.SIGKILL)
+            time.sleep(0.1)
+        out, err = bench.communicate(timeout=600)
+        assert killed is not None, "the benchmark ended before a worker could be killed"
+        assert bench.returncode == 0, err[-2000:]
+        df = pd.read_parquet(f)
+        assert sorted(_keys(df)) == [("retrieve_cup", "cbirrt-guiding-pose", s) for s in range(6)]
+        assert (df["status"] == "success").all()
+    finally:
+        for p in reversed(procs):
+            os.killpg(p.pid, signal.SIGTERM)
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)

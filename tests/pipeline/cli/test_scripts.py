@@ -130,3 +130,27 @@ def test_run_task_succeeds_end_to_end(tmp_path, capsys):
 
     assert {"/plan/path", "/execution/object", "/world/reference"} <= entities(out / "run.rrd")
     assert "[5/5] execute: success" in stdout
+
+
+def test_the_same_seed_gives_the_same_bytes(tmp_path, capsys):
+    """Two runs with one seed, learning afresh each time: the same learned constraints (timing fields
+    aside), the same path and the same trajectory file."""
+    runs = [tmp_path / "a", tmp_path / "b"]
+    for out in runs:
+        code, _, err = call(run_task.main, "retrieve_cup", "--seed", 3, "--no-video", "--fresh", "--out", out,
+                            capsys=capsys)
+        assert code == 0, err
+
+    def learned(out):
+        d = json.loads((out / "learned.json").read_text())
+        d.pop("timings_s")
+        # how long exploration took, and so whether helper processes started, depends on the machine
+        for k in ("exploration_wall_s", "exploration_processes"):
+            d["meta"].pop(k)
+        return d
+
+    a, b = runs
+    assert learned(a) == learned(b)
+    with np.load(a / "path.npz") as pa, np.load(b / "path.npz") as pb_:
+        assert pa.files == pb_.files and all(np.array_equal(pa[k], pb_[k]) for k in pa.files)
+    assert (a / "trajectory.csv").read_bytes() == (b / "trajectory.csv").read_bytes()
