@@ -14,6 +14,7 @@ monitoring (contacts, tracking, tilt, video frames) and the verdict.
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from dataclasses import dataclass, field
@@ -55,6 +56,17 @@ class ExecConfig:
     rest_tol_m: float = 0.005
     rest_tol_deg: float = 3.0
     max_penetration_m: float = 0.002
+    # jam: while the arm moves, the object pressed on the scene with more than jam_force_n (the sum of the
+    # contact normal forces) for jam_time_s, or a joint behind its command by more than jam_tracking_rad;
+    # the arm then stops where it is and the run fails. Measured on the eight tasks' nominal runs (seed 0):
+    # at most 3.1 N while moving and 0.005 rad of tracking error (a released wheel settling on its hub
+    # reaches 52 N, after the release, which is not watched)
+    jam_force_n: float = 40.0
+    jam_time_s: float = 0.05
+    jam_tracking_rad: float = 0.05
+    # the execution world's model error: the reference body moved by this in its own frame (planning
+    # keeps the nominal model, as with a real calibration error)
+    T_refbody_error: tuple | None = None  # a 4x4 pose as nested tuples, or None
     video: bool = True
     video_codec: str | None = None  # None: H.264 where the bundled ffmpeg has it, else mp4v
     fps: float = 30.0
@@ -88,6 +100,8 @@ class ExecutionMetrics:
     arm_scene_contact_steps: int
     arm_scene_contact_steps_after_release: int
     max_arm_penetration_mm: float
+    penetration_mm_by_phase: dict  # phase -> deepest object penetration (mm) while in it
+    max_contact_force_n_by_phase: dict  # phase -> largest summed object-scene contact normal force (N)
     contacts: dict
     released: bool
     held_joints: int
@@ -95,6 +109,7 @@ class ExecutionMetrics:
     rest_error_deg: float | None = None
     max_tilt_deg: float | None = None  # tasks with a tilt limit (the cup)
     tilt_limit_deg: float | None = None
+    jam: str = ""  # why the arm was stopped, with the numbers ("" when it was not)
 
 
 @dataclass(frozen=True)
@@ -213,6 +228,10 @@ class _Monitor:
     max_tilt: float = 0.0
     arm_contact_steps: int = 0
     release_contact_steps: int = 0
+    pen_by_phase: dict = field(default_factory=dict)
+    force_by_phase: dict = field(default_factory=dict)
+    last_force: float = 0.0
+    last_track: float = 0.0
 
     def _record(self, key: str, cp, depth: float, normal: bool) -> None:
         d = self.contacts.setdefault(key, {"steps": 0, "max_depth_m": 0.0, "max_normal_force_n": 0.0, "normal": None})
@@ -225,14 +244,22 @@ class _Monitor:
     def step(self, phase: Phase, q_cmd, tracking: bool) -> None:
         scene, c = self.rig.scene, self.rig.scene.robot.client
         robot = scene.robot
+        self.last_track = 0.0
         if tracking:
             q_now = np.array([s[0] for s in pb.getJointStates(robot.body, robot.arm_joints, physicsClientId=c)])
-            self.max_track = max(self.max_track, float(np.abs(q_now - q_cmd).max()))
+            self.last_track = float(np.abs(q_now - q_cmd).max())
+            self.max_track = max(self.max_track, self.last_track)
+        force = pen = 0.0
         for cp in pb.getContactPoints(bodyA=scene.moving, physicsClientId=c):
             if cp[2] in self.rig.env:
                 depth = max(0.0, -cp[8])
                 self._record(f"{self.task.moving}-{scene.names.get(cp[2], cp[2])}", cp, depth, True)
-                self.max_pen = max(self.max_pen, depth)
+                pen, force = max(pen, depth), force + float(cp[9])
+        self.max_pen = max(self.max_pen, pen)
+        self.last_force = force
+        key = str(phase)
+        self.pen_by_phase[key] = max(self.pen_by_phase.get(key, 0.0), pen)
+        self.force_by_phase[key] = max(self.force_by_phase.get(key, 0.0), force)
         arm_hit = False
         for cp in pb.getContactPoints(bodyA=robot.body, physicsClientId=c):
             if cp[2] in self.rig.env and cp[3] in self.rig.arm_links:
@@ -247,6 +274,20 @@ class _Monitor:
             self.arm_contact_steps += arm_hit
         if self.task.tilt_limit_deg is not None:
             self.max_tilt = max(self.max_tilt, _tilt_deg(_object_pose(self.rig)))
+
+
+def _jam_reason(task, mon: "_Monitor", rig: _Rig, cfg: ExecConfig, jam_steps: int) -> str:
+    """The reason a jam gives, with its numbers, once it has lasted ``jam_time_s``; else ""."""
+    if jam_steps < max(1, int(round(cfg.jam_time_s * cfg.physics_hz))):
+        return ""
+    T = _object_pose(rig)
+    left_mm = 1000 * float(np.linalg.norm(T[:3, 3] - task.T_world_goal[:3, 3]))
+    if mon.last_force > cfg.jam_force_n:
+        return (f"the {task.moving} met the {task.reference} {left_mm:.0f} mm before the goal with "
+                f"{mon.last_force:.0f} N of contact force (more than {cfg.jam_force_n:.0f} N for "
+                f"{cfg.jam_time_s:.2f} s): the arm stopped")
+    return (f"the arm fell {mon.last_track:.3f} rad behind its command {left_mm:.0f} mm before the goal (more than "
+            f"{cfg.jam_tracking_rad:.3f} rad for {cfg.jam_time_s:.2f} s): the arm stopped")
 
 
 class _Recorder:
@@ -304,6 +345,8 @@ def _pose_err(T: np.ndarray, T_goal: np.ndarray) -> tuple[float, float]:
 
 def _verdict(task, cfg: ExecConfig, m: ExecutionMetrics) -> list[str]:
     """Every failed check, as one clause each (none: success)."""
+    if m.jam:  # the arm stopped short: the jam's own numbers say where
+        return [m.jam]
     fails = []
     if m.goal_error_mm > cfg.goal_tol_m * 1000 or m.goal_error_deg > cfg.goal_tol_deg:
         fails.append(f"object {m.goal_error_mm:.1f} mm / {m.goal_error_deg:.1f} deg from the goal "
@@ -321,9 +364,9 @@ def _verdict(task, cfg: ExecConfig, m: ExecutionMetrics) -> list[str]:
 
 
 def _metrics(task, cfg: ExecConfig, rig: _Rig, mon: _Monitor, goal_err, T_end, t_traj: float, n_steps: int,
-             wall_s: float) -> ExecutionMetrics:
+             wall_s: float, released: bool) -> ExecutionMetrics:
     goal_err = _pose_err(T_end, task.T_world_goal) if goal_err is None else goal_err
-    rest = _pose_err(T_end, task.T_world_goal) if task.release_at_goal else None
+    rest = _pose_err(T_end, task.T_world_goal) if released else None
     tilt = task.tilt_limit_deg is not None
     return ExecutionMetrics(
         trajectory_s=round(t_traj, 3), simulated_s=round(n_steps * (1.0 / cfg.physics_hz), 3),
@@ -331,8 +374,10 @@ def _metrics(task, cfg: ExecConfig, rig: _Rig, mon: _Monitor, goal_err, T_end, t
         goal_error_mm=round(goal_err[0] * 1000, 3), goal_error_deg=round(goal_err[1], 3),
         max_penetration_mm=round(mon.max_pen * 1000, 3), arm_scene_contact_steps=int(mon.arm_contact_steps),
         arm_scene_contact_steps_after_release=int(mon.release_contact_steps),
-        max_arm_penetration_mm=round(mon.max_arm_pen * 1000, 3), contacts=mon.contacts,
-        released=bool(task.release_at_goal), held_joints=len(rig.held),
+        max_arm_penetration_mm=round(mon.max_arm_pen * 1000, 3),
+        penetration_mm_by_phase={k: round(v * 1000, 3) for k, v in mon.pen_by_phase.items()},
+        max_contact_force_n_by_phase={k: round(v, 2) for k, v in mon.force_by_phase.items()}, contacts=mon.contacts,
+        released=released, held_joints=len(rig.held),
         rest_error_mm=None if rest is None else round(rest[0] * 1000, 3),
         rest_error_deg=None if rest is None else round(rest[1], 3),
         max_tilt_deg=round(mon.max_tilt, 3) if tilt else None, tilt_limit_deg=task.tilt_limit_deg if tilt else None)
@@ -355,10 +400,16 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: _Recorder | No
     mon = _Monitor(task, rig, max_tilt=_tilt_deg(rig.T_obj0))
     phase, goal_err, hold = Phase.MOVING, None, np.zeros(len(rig.scene.robot.arm_joints))
     every = max(1, int(round(cfg.physics_hz / cfg.fps)))
+    jam, jam_steps, stop_at, q_stop = "", 0, None, None
     t_wall = time.perf_counter()
     for k in range(n_steps):
         t = k * dt
-        if t <= t_traj:
+        if jam:  # stopped: hold where the arm is, for settle_s, then end
+            q_cmd, qd_cmd = q_stop, hold
+            if t >= stop_at:
+                n_steps = k
+                break
+        elif t <= t_traj:
             q_cmd, qd_cmd = traj.at(t)
         else:
             q_cmd, qd_cmd = traj.q[-1], hold
@@ -370,21 +421,39 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: _Recorder | No
                 else:
                     phase = Phase.HOLDING
         _control_step(rig, cfg, q_cmd, qd_cmd)
-        mon.step(phase, q_cmd, t <= t_traj)
+        mon.step(phase, q_cmd, t <= t_traj and not jam)
+        if phase is Phase.MOVING and not jam:
+            over = mon.last_force > cfg.jam_force_n or mon.last_track > cfg.jam_tracking_rad
+            jam_steps = jam_steps + 1 if over else 0
+            jam = _jam_reason(task, mon, rig, cfg, jam_steps)
+            if jam:
+                log.warning("%s: %s", task.name, jam)
+                q_stop, stop_at = _arm_positions(rig), t + cfg.settle_s
         if k % every == 0:
             track.append((t, _object_pose(rig)))
         if rec is not None:
             rec.step(c, k, t, phase)
         if progress is not None and k % 60 == 0:
             progress(k + 1, n_steps)
-    return _metrics(task, cfg, rig, mon, goal_err, _object_pose(rig), t_traj, n_steps, time.perf_counter() - t_wall)
+    m = _metrics(task, cfg, rig, mon, goal_err, _object_pose(rig), t_traj, n_steps, time.perf_counter() - t_wall,
+                 phase is Phase.RELEASED)
+    return dataclasses.replace(m, jam=jam)
+
+
+def _arm_positions(rig: _Rig) -> np.ndarray:
+    robot = rig.scene.robot
+    return np.array([s[0] for s in pb.getJointStates(robot.body, robot.arm_joints, physicsClientId=robot.client)])
 
 
 def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Path | None = None,
             ghost_world: np.ndarray | None = None, progress=None) -> ExecutionReport:
     """Execute ``traj`` for ``task`` in a new DIRECT physics client; video and keyframes into ``out_dir``
     when ``cfg.video``. ``ghost_world`` (n, 3): the demonstrated object path, drawn in the video.
-    ``progress(step, n_steps)`` is called every 60 physics steps."""
+    ``progress(step, n_steps)`` is called every 60 physics steps. With ``cfg.T_refbody_error`` the
+    reference body stands off its modelled pose, and the goal and rest errors are measured against where
+    the goal is in that world."""
+    if cfg.T_refbody_error is not None:  # the world differs from the planning model
+        task = dataclasses.replace(task, T_world_refbody=task.T_world_refbody @ np.array(cfg.T_refbody_error))
     c = pb.connect(pb.DIRECT)
     rec = None
     try:

@@ -16,6 +16,7 @@ import pandas as pd
 
 from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_bytes, atomic_write_json, atomic_write_text
+from mocap_io.transforms import make_pose, rpy_to_matrix
 from tasks import demo_path, get_task
 from .cache import LearnSettings, cached_learn
 from .demonstration import load_demonstration
@@ -58,6 +59,17 @@ class RunConfig:
     moving_body: str | None = None
     reference_body: str | None = None
     record: bool = False  # write run.rrd, a 3D recording for the Rerun viewer
+    # the execution world's model error: the reference body moved by (dx, dy, dz) mm and turned by
+    # (roll, pitch, yaw) deg in its own frame; planning keeps the nominal model
+    world_error_mm: tuple = (0.0, 0.0, 0.0)
+    world_error_deg: tuple = (0.0, 0.0, 0.0)
+
+    def refbody_error(self) -> tuple | None:
+        """``T_refbody_error`` for :class:`ExecConfig` (None for a perfect world)."""
+        if not any(self.world_error_mm) and not any(self.world_error_deg):
+            return None
+        T = make_pose(rpy_to_matrix(np.radians(self.world_error_deg)), np.asarray(self.world_error_mm) / 1000.0)
+        return tuple(map(tuple, T))
 
     def learn_settings(self) -> LearnSettings:
         return LearnSettings(seed=self.seed, workers=self.workers, moving_body=self.moving_body,
@@ -99,6 +111,7 @@ class RunReport:
     seed: int = 0
     robot: str = "pr2"
     commit: str = ""
+    world_error: dict | None = None  # {"mm": (dx, dy, dz), "deg": (r, p, y)} when execution had one
     success: bool = False
     failed_stage: Stage | None = None
     reason: str = ""
@@ -193,7 +206,7 @@ def _plan_and_retime(task, learned, cfg: RunConfig, out: Path, rep: RunReport, c
 def _execute(task, learned, traj: Trajectory, planned_T, cfg: RunConfig, out: Path, rep: RunReport, clock: _Clock,
              say, bar):
     ghost = np.einsum("ij,njk->nik", task.T_world_ref, learned.T_ref_obj)[:, :3, 3]
-    ex = execute(task, traj, ExecConfig(video=cfg.video), out, ghost_world=ghost,
+    ex = execute(task, traj, ExecConfig(video=cfg.video, T_refbody_error=cfg.refbody_error()), out, ghost_world=ghost,
                  progress=(lambda d, n: bar("execute", d, n)) if bar else None)
     rep.execution = ExecutionSummary(ex.success, ex.reason, ex.metrics, ex.n_frames, ex.video_codec)
     if ex.video:
@@ -222,7 +235,9 @@ def run_task(task_name: str, out_dir: Path, cfg: RunConfig = RunConfig(), say=pr
     task = get_task(task_name)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    rep = RunReport(task=task.name, out_dir=str(out), seed=cfg.seed, commit=git_commit())
+    rep = RunReport(task=task.name, out_dir=str(out), seed=cfg.seed, commit=git_commit(),
+                    world_error=None if cfg.refbody_error() is None else
+                    {"mm": list(cfg.world_error_mm), "deg": list(cfg.world_error_deg)})
     clock = _Clock(rep)
     t_all = time.perf_counter()
     learned = None

@@ -38,9 +38,28 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--moving-body", default=None, help="rigid body name of the moving object in --demo")
     ap.add_argument("--reference-body", default=None, help="rigid body name of the reference object in --demo")
     ap.add_argument("--fresh", action="store_true", help="ignore the cached learned constraints")
+    ap.add_argument("--world-error-mm", type=_triple("--world-error-mm"), default=(0.0, 0.0, 0.0), metavar="DX,DY,DZ",
+                    help="move the reference body by this much (mm, in its own frame) in the execution world only: "
+                    "planning keeps the nominal model, as with a calibration error")
+    ap.add_argument("--world-error-deg", type=_triple("--world-error-deg"), default=(0.0, 0.0, 0.0), metavar="R,P,Y",
+                    help="turn the reference body by these roll, pitch, yaw angles (deg) in the execution world")
     ap.add_argument("--record", action="store_true", help="also write run.rrd, a 3D recording of the run for the "
                     "Rerun viewer (rerun run.rrd)")
     return ap
+
+
+def _triple(flag: str):
+    """An argparse type: three comma-separated numbers."""
+    def parse(text: str) -> tuple:
+        parts = [p.strip() for p in text.split(",")]
+        try:
+            v = tuple(float(p) for p in parts)
+        except ValueError:
+            v = ()
+        if len(v) != 3 or not all(abs(x) < 1e4 for x in v):
+            raise argparse.ArgumentTypeError(f"{flag} takes three numbers, like 0.5,0,0 (got {text!r})")
+        return v
+    return parse
 
 
 class _Progress:
@@ -97,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
     out = a.out or Path("runs") / f"{a.task}-{time.strftime('%Y%m%d-%H%M%S')}"
     cfg = RunConfig(seed=a.seed, method=a.method, retimer=a.retimer, video=not a.no_video,
                     planning_timeout_s=a.timeout_s, fresh=a.fresh, demo=None if a.demo is None else str(a.demo),
-                    moving_body=a.moving_body, reference_body=a.reference_body, record=a.record)
+                    moving_body=a.moving_body, reference_body=a.reference_body, record=a.record,
+                    world_error_mm=a.world_error_mm, world_error_deg=a.world_error_deg)
     prog = _Progress()
     t0 = time.time()
     print(f"{a.task}: writing into {out}/", flush=True)

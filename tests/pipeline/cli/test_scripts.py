@@ -154,3 +154,21 @@ def test_the_same_seed_gives_the_same_bytes(tmp_path, capsys):
     with np.load(a / "path.npz") as pa, np.load(b / "path.npz") as pb_:
         assert pa.files == pb_.files and all(np.array_equal(pa[k], pb_[k]) for k in pa.files)
     assert (a / "trajectory.csv").read_bytes() == (b / "trajectory.csv").read_bytes()
+
+
+def test_a_world_off_its_model_jams_and_stops_cleanly(tmp_path, capsys):
+    """The hub 4 mm off where planning put it (four times the nut's clearance), in the execution world
+    only: the nut meets the stud, the arm stops, and the run fails at execute with the numbers; nothing
+    explodes and nothing sinks in."""
+    out = tmp_path / "run"
+    code, _, err = call(run_task.main, "insert_nut", "--no-video", "--world-error-mm", "4,0,0", "--out", out,
+                        capsys=capsys)
+    assert code == 1
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["failed_stage"] == "execute" and rep["world_error"] == {"mm": [4.0, 0.0, 0.0], "deg": [0.0, 0.0, 0.0]}
+    assert "met the hub" in rep["reason"] and "N of contact force" in rep["reason"] and "the arm stopped" in rep["reason"]
+    m = rep["execution"]["metrics"]
+    assert m["jam"] == rep["reason"] and not m["released"] and m["rest_error_mm"] is None
+    assert m["max_penetration_mm"] < 1.0 and m["goal_error_mm"] < 100.0  # stopped where it met the stud
+    code, _, err = call(run_task.main, "insert_nut", "--world-error-mm", "4,0", "--out", tmp_path / "x", capsys=capsys)
+    assert code == 2 and "--world-error-mm takes three numbers" in err
