@@ -67,6 +67,8 @@ class ExecConfig:
     # the execution world's model error: the reference body moved by this in its own frame (planning
     # keeps the nominal model, as with a real calibration error)
     T_refbody_error: tuple | None = None  # a 4x4 pose as nested tuples, or None
+    # the object held off its modelled grasp by this (a 4x4 pose in the object's frame, or None)
+    T_grasp_error: tuple | None = None
     video: bool = True
     video_codec: str | None = None  # None: H.264 where the bundled ffmpeg has it, else mp4v
     fps: float = 30.0
@@ -168,12 +170,13 @@ def _setup(task, traj: Trajectory, cfg: ExecConfig, c: int) -> _Rig:
     pb.setTimeStep(1.0 / cfg.physics_hz, physicsClientId=c)
     q0 = traj.q[0]
     robot.set_arm(q0)
-    T_obj0 = robot.fk(q0) @ task.T_tool_object
+    T_tool_obj = task.T_tool_object if cfg.T_grasp_error is None else task.T_tool_object @ np.array(cfg.T_grasp_error)
+    T_obj0 = robot.fk(q0) @ T_tool_obj
     scene.set_object_pose(T_obj0)
     # the constraint's parent frame is relative to the tool link's centre of mass frame
     st = pb.getLinkState(robot.body, robot.tool_link, computeForwardKinematics=1, physicsClientId=c)
     T_w_com, T_w_link = pose_from_pq(st[0], st[1]), pose_from_pq(st[4], st[5])
-    p, q = pq_from_pose(np.linalg.inv(T_w_com) @ T_w_link @ task.T_tool_object)
+    p, q = pq_from_pose(np.linalg.inv(T_w_com) @ T_w_link @ T_tool_obj)
     cid = pb.createConstraint(robot.body, robot.tool_link, moving, -1, pb.JOINT_FIXED, [0, 0, 0],
                               parentFramePosition=p.tolist(), childFramePosition=[0, 0, 0],
                               parentFrameOrientation=q.tolist(), childFrameOrientation=[0, 0, 0, 1],
