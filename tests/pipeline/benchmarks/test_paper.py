@@ -1,5 +1,6 @@
 """The benchmark's machinery: a tiny configuration on a LocalCluster, the
 resume logic after a kill, and a real `dask scheduler` + `dask worker` on 127.0.0.1 through --scheduler."""
+import contextlib
 import os
 import signal
 import socket
@@ -83,32 +84,29 @@ def _free_port():
         return s.getsockname()[1]
 
 
-def test_runs_through_a_running_scheduler(tmp_path):
+@contextlib.contextmanager
+def dask_cluster(n_workers: int):
+    """A ``dask scheduler`` and a ``dask worker --nworkers N`` on 127.0.0.1, started as a user starts them;
+    yields (address, env, the worker command's process), and stops them all at the end."""
     dask = str(Path(sys.executable).parent / "dask")
     if not Path(dask).exists():
         pytest.fail(f"{dask}: the dask command-line tool (package distributed) is not installed")
     port = _free_port()
     addr = f"tcp://127.0.0.1:{port}"
     env = _env()
+    env["DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"] = "False"
+    quiet = dict(env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)]
+                              **quiet)]
     try:
         time.sleep(2.0)
-        procs.append(subprocess.Popen([dask, "worker", addr, "--nthreads", "1", "--nworkers", "1", "--no-dashboard"],
-                                      env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                      start_new_session=True))
+        procs.append(subprocess.Popen([dask, "worker", addr, "--nthreads", "1", "--nworkers", str(n_workers),
+                                       "--no-dashboard"], **quiet))
         from distributed import Client
 
         with Client(addr, timeout="30s") as c:
-            c.wait_for_workers(1, timeout=60)
-        args = SCRIPT + TINY + ["--methods", "cbirrt-guiding-pose,cbirrt", "--trials", "1", "--scheduler", addr,
-                                "--out", str(tmp_path)]
-        r = subprocess.run(args, env=env, capture_output=True, text=True, timeout=600)
-        assert r.returncode == 0, r.stderr[-2000:]
-        assert f"at {addr}" in r.stdout
-        df = pd.read_parquet(tmp_path / "trials.parquet")
-        assert sorted(df["method"]) == ["cbirrt", "cbirrt-guiding-pose"]
-        assert df["worker"].str.startswith("tcp://127.0.0.1").all()
+            c.wait_for_workers(n_workers, timeout=60)
+        yield addr, env, procs[1]
     finally:
         for p in reversed(procs):
             os.killpg(p.pid, signal.SIGTERM)
@@ -117,6 +115,18 @@ def test_runs_through_a_running_scheduler(tmp_path):
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
+
+
+def test_runs_through_a_running_scheduler(tmp_path):
+    with dask_cluster(1) as (addr, env, _):
+        args = SCRIPT + TINY + ["--methods", "cbirrt-guiding-pose,cbirrt", "--trials", "1", "--scheduler", addr,
+                                "--out", str(tmp_path)]
+        r = subprocess.run(args, env=env, capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr[-2000:]
+        assert f"at {addr}" in r.stdout
+        df = pd.read_parquet(tmp_path / "trials.parquet")
+        assert sorted(df["method"]) == ["cbirrt", "cbirrt-guiding-pose"]
+        assert df["worker"].str.startswith("tcp://127.0.0.1").all()
 
 
 def test_bad_arguments_exit_2_with_one_line(tmp_path, capsys):
@@ -137,18 +147,7 @@ def test_a_worker_killed_in_a_trial_loses_nothing_and_duplicates_nothing(tmp_pat
     scheduler runs the trial again, and the rows come out complete and unique."""
     import psutil
 
-    dask = str(Path(sys.executable).parent / "dask")
-    port = _free_port()
-    addr = f"tcp://127.0.0.1:{port}"
-    env = _env()
-    env["DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"] = "False"
-    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)]
-    try:
-        time.sleep(3)
-        procs.append(subprocess.Popen([dask, "worker", addr, "--nthreads", "1", "--nworkers", "2", "--no-dashboard"],
-                                      env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                      start_new_session=True))
+    with dask_cluster(2) as (addr, env, worker_cmd):
         args = SCRIPT + TINY + ["--methods", "cbirrt-guiding-pose", "--trials", "6", "--scheduler", addr,
                                 "--out", str(tmp_path)]
         bench = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -158,7 +157,7 @@ def test_a_worker_killed_in_a_trial_loses_nothing_and_duplicates_nothing(tmp_pat
         while time.time() - t0 < 240 and killed is None and bench.poll() is None:
             if f.exists() and len(pd.read_parquet(f)) >= 1:  # trials are running on both workers now
                 # the worker processes: the nannies' spawned children (not their resource trackers)
-                workers = [c for c in psutil.Process(procs[1].pid).children(recursive=True)
+                workers = [c for c in psutil.Process(worker_cmd.pid).children(recursive=True)
                            if "spawn_main" in " ".join(c.cmdline())]
                 if workers:
                     killed = workers[0].pid
@@ -170,11 +169,3 @@ def test_a_worker_killed_in_a_trial_loses_nothing_and_duplicates_nothing(tmp_pat
         df = pd.read_parquet(f)
         assert sorted(_keys(df)) == [("retrieve_cup", "cbirrt-guiding-pose", s) for s in range(6)]
         assert (df["status"] == "success").all()
-    finally:
-        for p in reversed(procs):
-            os.killpg(p.pid, signal.SIGTERM)
-        for p in procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
