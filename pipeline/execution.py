@@ -42,7 +42,10 @@ log = logging.getLogger(__name__)
 class ExecConfig:
     """Physics, control, success thresholds and video settings."""
 
-    physics_hz: float = 240.0
+    physics_hz: float = 240.0  # the control and monitoring rate
+    # physics substeps per control step (1920 Hz physics): resting contact sinks 0.07 mm into the stud
+    # instead of 1.23 mm at 240 Hz (insert_nut released on its stud); 4 gave 0.28 mm, 6 gave 0.19 mm
+    physics_substeps: int = 8
     # the arm follows the trajectory in position control with these PyBullet motor gains
     position_gain: float = 0.6
     velocity_gain: float = 1.0
@@ -59,9 +62,9 @@ class ExecConfig:
     # jam: while the arm moves, the object pressed on the scene with more than jam_force_n (the sum of the
     # contact normal forces) for jam_time_s, or a joint behind its command by more than jam_tracking_rad;
     # the arm then stops where it is and the run fails. Measured on the eight tasks' nominal runs (seed 0):
-    # at most 3.1 N while moving and 0.005 rad of tracking error (a released wheel settling on its hub
-    # reaches 52 N, after the release, which is not watched)
-    jam_force_n: float = 40.0
+    # at most 25 N while moving (insert_nut_lower_right brushing its stud) and 0.003 rad of tracking error;
+    # an object 2 mm or more off its passage presses with 69-178 N (results/faults/)
+    jam_force_n: float = 60.0
     jam_time_s: float = 0.05
     jam_tracking_rad: float = 0.05
     # the execution world's model error: the reference body moved by this in its own frame (planning
@@ -168,6 +171,7 @@ def _setup(task, traj: Trajectory, cfg: ExecConfig, c: int) -> _Rig:
     robot, moving = scene.robot, scene.moving
     pb.setGravity(0, 0, -9.81, physicsClientId=c)
     pb.setTimeStep(1.0 / cfg.physics_hz, physicsClientId=c)
+    pb.setPhysicsEngineParameter(numSubSteps=int(cfg.physics_substeps), physicsClientId=c)
     q0 = traj.q[0]
     robot.set_arm(q0)
     T_tool_obj = task.T_tool_object if cfg.T_grasp_error is None else task.T_tool_object @ np.array(cfg.T_grasp_error)
