@@ -59,12 +59,14 @@ class ExecConfig:
     rest_tol_m: float = 0.005
     rest_tol_deg: float = 3.0
     max_penetration_m: float = 0.002
-    # jam: while the arm moves, the object pressed on the scene with more than jam_force_n (the sum of the
-    # contact normal forces) for jam_time_s, or a joint behind its command by more than jam_tracking_rad;
-    # the arm then stops where it is and the run fails. Measured on the eight tasks' nominal runs (seed 0):
-    # at most 25 N while moving (insert_nut_lower_right brushing its stud) and 0.003 rad of tracking error;
-    # an object 2 mm or more off its passage presses with 69-178 N (results/faults/)
-    jam_force_n: float = 60.0
+    # jam: while the arm moves, the object in contact with the scene (summed normal force over
+    # jam_contact_n) and held back from where the commanded arm would put it by more than jam_lag_m, or a
+    # joint behind its command by more than jam_tracking_rad, for jam_time_s; the arm then stops where it
+    # is and the run fails. A brushing contact presses hard but does not hold the object back: nominal
+    # runs of the eight tasks (seed 0) reach 71 N (remove_nut) with the object within 0.1 mm of its
+    # commanded pose and 0.003 rad of tracking error
+    jam_contact_n: float = 5.0
+    jam_lag_m: float = 0.002
     jam_time_s: float = 0.05
     jam_tracking_rad: float = 0.05
     # the execution world's model error: the reference body moved by this in its own frame (planning
@@ -142,6 +144,7 @@ class _Rig:
     arm_links: set
     env: set
     T_obj0: np.ndarray
+    T_tool_obj: np.ndarray  # the grasp as executed (the model's, or off it by T_grasp_error)
 
 
 def _hold_other_joints(robot, arm: set) -> list:
@@ -191,7 +194,7 @@ def _setup(task, traj: Trajectory, cfg: ExecConfig, c: int) -> _Rig:
     # the real PR2's arms are counterbalanced by springs: compensate the arm links' weight (not the
     # object's) with an upward force at each link's centre of mass
     comp = [(j, pb.getDynamicsInfo(robot.body, j, physicsClientId=c)[0] * 9.81) for j in sorted(arm_links)]
-    return _Rig(scene, cid, held, [(j, f) for j, f in comp if f > 0], arm_links, set(scene.env), T_obj0)
+    return _Rig(scene, cid, held, [(j, f) for j, f in comp if f > 0], arm_links, set(scene.env), T_obj0, T_tool_obj)
 
 
 def _release(task, rig: _Rig) -> None:
@@ -239,6 +242,7 @@ class _Monitor:
     force_by_phase: dict = field(default_factory=dict)
     last_force: float = 0.0
     last_track: float = 0.0
+    last_lag: float = 0.0  # distance (m) of the object from where the commanded arm would hold it
 
     def _record(self, key: str, cp, depth: float, normal: bool) -> None:
         d = self.contacts.setdefault(key, {"steps": 0, "max_depth_m": 0.0, "max_normal_force_n": 0.0, "normal": None})
@@ -264,6 +268,10 @@ class _Monitor:
                 pen, force = max(pen, depth), force + float(cp[9])
         self.max_pen = max(self.max_pen, pen)
         self.last_force = force
+        self.last_lag = 0.0
+        if force > 0.0 and tracking:
+            T_cmd = robot.fk(q_cmd) @ self.rig.T_tool_obj
+            self.last_lag = float(np.linalg.norm(_object_pose(self.rig)[:3, 3] - T_cmd[:3, 3]))
         key = str(phase)
         self.pen_by_phase[key] = max(self.pen_by_phase.get(key, 0.0), pen)
         self.force_by_phase[key] = max(self.force_by_phase.get(key, 0.0), force)
@@ -289,10 +297,11 @@ def _jam_reason(task, mon: "_Monitor", rig: _Rig, cfg: ExecConfig, jam_steps: in
         return ""
     T = _object_pose(rig)
     left_mm = 1000 * float(np.linalg.norm(T[:3, 3] - task.T_world_goal[:3, 3]))
-    if mon.last_force > cfg.jam_force_n:
+    if mon.last_lag > cfg.jam_lag_m:
         return (f"the {task.moving} met the {task.reference} {left_mm:.0f} mm before the goal with "
-                f"{mon.last_force:.0f} N of contact force (more than {cfg.jam_force_n:.0f} N for "
-                f"{cfg.jam_time_s:.2f} s): the arm stopped")
+                f"{mon.last_force:.0f} N of contact force, held {1000 * mon.last_lag:.1f} mm back from where the "
+                f"arm was taking it (more than {1000 * cfg.jam_lag_m:.0f} mm for {cfg.jam_time_s:.2f} s): "
+                f"the arm stopped")
     return (f"the arm fell {mon.last_track:.3f} rad behind its command {left_mm:.0f} mm before the goal (more than "
             f"{cfg.jam_tracking_rad:.3f} rad for {cfg.jam_time_s:.2f} s): the arm stopped")
 
@@ -430,7 +439,8 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: _Recorder | No
         _control_step(rig, cfg, q_cmd, qd_cmd)
         mon.step(phase, q_cmd, t <= t_traj and not jam)
         if phase is Phase.MOVING and not jam:
-            over = mon.last_force > cfg.jam_force_n or mon.last_track > cfg.jam_tracking_rad
+            held_back = mon.last_force > cfg.jam_contact_n and mon.last_lag > cfg.jam_lag_m
+            over = held_back or mon.last_track > cfg.jam_tracking_rad
             jam_steps = jam_steps + 1 if over else 0
             jam = _jam_reason(task, mon, rig, cfg, jam_steps)
             if jam:
