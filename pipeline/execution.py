@@ -58,7 +58,7 @@ class ExecConfig:
     goal_tol_deg: float = 2.0
     rest_tol_m: float = 0.005
     rest_tol_deg: float = 3.0
-    max_penetration_m: float = 0.002
+    max_penetration_m: float = 0.0003  # anywhere, in any phase: a deeper run is never a success
     # jam: while the arm moves, the object in contact with the scene (summed normal force over
     # jam_contact_n) and held back from where the commanded arm would put it by more than jam_lag_m, or a
     # joint behind its command by more than jam_tracking_rad, for jam_time_s; the arm then stops where it
@@ -371,7 +371,8 @@ def _verdict(task, cfg: ExecConfig, m: ExecutionMetrics) -> list[str]:
         fails.append(f"after release the object rests {m.rest_error_mm:.1f} mm / {m.rest_error_deg:.1f} deg from "
                      f"the goal (tolerance {cfg.rest_tol_m * 1000:.0f} mm / {cfg.rest_tol_deg:.0f} deg)")
     if m.max_penetration_mm > cfg.max_penetration_m * 1000:
-        fails.append(f"penetration {m.max_penetration_mm:.2f} mm > {cfg.max_penetration_m * 1000:.0f} mm")
+        fails.append(f"the object penetrated the scene {m.max_penetration_mm:.2f} mm (more than "
+                     f"{cfg.max_penetration_m * 1000:.1f} mm)")
     if m.arm_scene_contact_steps:
         fails.append(f"the arm touched the scene in {m.arm_scene_contact_steps} physics steps")
     if m.max_tilt_deg is not None and m.max_tilt_deg > task.tilt_limit_deg:

@@ -172,3 +172,17 @@ def test_any_exception_in_a_stage_sets_failed_stage(tmp_path, monkeypatch):
     rep = json.loads((tmp_path / "run" / "report.json").read_text())
     assert rep["failed_stage"] == "demonstration" and not rep["success"]
     assert rep["reason"] == "RuntimeError: the reader broke"
+
+
+def test_a_run_that_penetrates_more_than_0_3_mm_is_never_a_success():
+    from pipeline.execution import ExecConfig, ExecutionMetrics, _verdict
+    from tasks import get_task
+
+    task = get_task("remove_nut")
+    ok = dict(trajectory_s=1.0, simulated_s=1.5, wall_s=1.0, physics_hz=240.0, max_tracking_error_rad=0.001,
+              goal_error_mm=0.01, goal_error_deg=0.0, max_penetration_mm=0.29, arm_scene_contact_steps=0,
+              arm_scene_contact_steps_after_release=0, max_arm_penetration_mm=0.0, penetration_mm_by_phase={},
+              max_contact_force_n_by_phase={}, contacts={}, released=False, held_joints=0)
+    assert _verdict(task, ExecConfig(), ExecutionMetrics(**ok)) == []
+    why = _verdict(task, ExecConfig(), ExecutionMetrics(**{**ok, "max_penetration_mm": 0.31}))
+    assert why == ["the object penetrated the scene 0.31 mm (more than 0.3 mm)"]
