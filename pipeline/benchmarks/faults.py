@@ -11,13 +11,9 @@ from pathlib import Path
 import numpy as np
 
 from mocap_io.transforms import make_pose, rpy_to_matrix
-from pipeline.bullet import pb
 from tasks import get_task
-from ..cache import learned_for_task
 from ..execution import ExecConfig, execute
-from ..plan_stage import plan_task
-from ..planning import CBiRRTConfig, PlanStatus
-from ..retiming import RetimeConfig, retime
+from .planning import learned_in, planned_trajectory
 
 __all__ = ["FaultConfig", "fault_conditions", "fault_rows"]
 
@@ -48,26 +44,14 @@ def fault_conditions(cfg: FaultConfig) -> list[tuple[str, float, int, np.ndarray
     return out
 
 
-def _trajectory(task, learned, seed: int):
-    c = pb.connect(pb.DIRECT)
-    try:
-        tp = plan_task(task, learned, cfg=CBiRRTConfig(timeout_s=60.0), seed=seed, client=c)
-        if tp.result.status is not PlanStatus.SUCCESS:
-            return None
-        L = tp.scene.robot.limits
-        return retime(tp.result.path, L.velocity, RetimeConfig(), lower=L.lower, upper=L.upper, continuous=L.continuous)
-    finally:
-        pb.disconnect(c)
-
-
 def fault_rows(task_name: str, cfg: FaultConfig, learned_dir: Path, progress=None) -> list[dict]:
     """One row per (seed, condition) of ``task_name``."""
     task = get_task(task_name)
-    learned = learned_for_task(task, Path(learned_dir) / (task.demo_task if task.transfer_of else task_name)).constraints
+    learned = learned_in(task, learned_dir)
     conds = fault_conditions(cfg)
     rows = []
     for seed in cfg.seeds:
-        traj = _trajectory(task, learned, seed)
+        traj = planned_trajectory(task, learned, seed)
         for kind, size, ax, T_ref, T_grasp in conds:
             row = {"task": task_name, "seed": seed, "kind": kind, "size": size, "axis": "xyz"[ax] if ax >= 0 else ""}
             if traj is None:

@@ -8,16 +8,21 @@ import multiprocessing as mp
 import platform
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from pipeline.bullet import pb
 from tasks import build_scene, get_task
+from ..cache import learned_for_task
+from ..learning import LearnedConstraints
 from ..plan_stage import plan_task
 from ..planning import CBiRRTConfig, PlanStatus
+from ..retiming import RetimeConfig, Trajectory, retime
 
-__all__ = ["trial_row", "check_cost_us", "breakdown", "breakdown_markdown", "machine_label"]
+__all__ = ["trial_row", "check_cost_us", "breakdown", "breakdown_markdown", "machine_label", "learned_in",
+           "planned_trajectory"]
 
 _CACHE: dict = {}  # per worker process: task name -> (client, scene), kept between trials
 
@@ -48,6 +53,25 @@ def _path_sha(path) -> str:
     if path is None:
         return ""
     return hashlib.sha256(np.ascontiguousarray(path, dtype=np.float64).tobytes()).hexdigest()[:16]
+
+
+def learned_in(task, learned_dir: Path) -> LearnedConstraints:
+    """``learned_dir/<paper task>/learned.json``: a transfer task uses its paper task's constraints."""
+    return learned_for_task(task, Path(learned_dir) / (task.demo_task if task.transfer_of else task.name)).constraints
+
+
+def planned_trajectory(task, learned: LearnedConstraints, seed: int = 0, timeout_s: float = 60.0) -> Trajectory | None:
+    """The default method's path for ``task`` (planning seed ``seed``), retimed with toppra; None when no
+    path was found. (The run also re-validates the retimed samples against the path; this does not.)"""
+    c = pb.connect(pb.DIRECT)
+    try:
+        tp = plan_task(task, learned, cfg=CBiRRTConfig(timeout_s=timeout_s), seed=seed, client=c)
+        if tp.result.status is not PlanStatus.SUCCESS:
+            return None
+        L = tp.scene.robot.limits
+        return retime(tp.result.path, L.velocity, RetimeConfig(), lower=L.lower, upper=L.upper, continuous=L.continuous)
+    finally:
+        pb.disconnect(c)
 
 
 def check_cost_us(prob, n: int = 200) -> float:

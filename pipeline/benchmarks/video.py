@@ -14,12 +14,10 @@ import numpy as np
 from pipeline.bullet import pb
 from tasks import build_scene, get_task
 from tasks.render import render
-from ..cache import learned_for_task
 from ..execution import ExecConfig, execute
-from ..plan_stage import plan_task
-from ..retiming import RetimeConfig, retime
 from ..sources import git_commit
 from ..video import H264, MP4V, VideoWriter, compose_frame
+from .planning import learned_in, planned_trajectory
 
 __all__ = ["video_benchmark"]
 
@@ -44,24 +42,10 @@ def _frames(task_name: str, n: int, size_wh=(640, 480)) -> list[np.ndarray]:
         pb.disconnect(c)
 
 
-def _trajectory(task):
-    """The task's default trajectory on the constraints in results/learned (seed 0)."""
-    root = Path(__file__).resolve().parents[2]
-    learned = learned_for_task(task, root / "results" / "learned" / (task.demo_task if task.transfer_of else task.name))
-    c = pb.connect(pb.DIRECT)
-    try:
-        tp = plan_task(task, learned.constraints, client=c)
-        L = tp.scene.robot.limits
-        return retime(tp.result.path, L.velocity, RetimeConfig(), lower=L.lower, upper=L.upper,
-                      continuous=L.continuous)
-    finally:
-        pb.disconnect(c)
-
-
 def execution_with_video(task_name: str, repeats: int = 3) -> dict:
     """Seconds of the execution stage with its video, per codec, alternating (the same trajectory)."""
     task = get_task(task_name)
-    traj = _trajectory(task)
+    traj = planned_trajectory(task, learned_in(task, Path(__file__).resolve().parents[2] / "results" / "learned"))
     out = {H264: [], MP4V: []}
     with tempfile.TemporaryDirectory() as d:
         for r in range(repeats):
