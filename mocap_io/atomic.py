@@ -7,7 +7,10 @@ import tempfile
 from pathlib import Path
 from typing import BinaryIO, Callable
 
-__all__ = ["atomic_write_text", "atomic_write_bytes", "atomic_write_with", "atomic_write_json", "jsonable", "umask_mode"]
+import numpy as np
+
+__all__ = ["atomic_write_text", "atomic_write_bytes", "atomic_write_with", "atomic_write_json", "atomic_write_npz",
+           "jsonable", "umask_mode"]
 
 
 def umask_mode() -> int:
@@ -57,3 +60,8 @@ def jsonable(o):
 def atomic_write_json(path, obj, indent: int | None = 1) -> Path:
     """``obj`` as JSON (numpy values converted by :func:`jsonable`), written atomically."""
     return atomic_write_text(path, json.dumps(obj, indent=indent, default=jsonable))
+
+
+def atomic_write_npz(file, /, **arrays) -> Path:
+    """``numpy.savez`` of ``arrays`` (any names, ``path`` included) into ``file``, atomically."""
+    return atomic_write_with(file, lambda fh: np.savez(fh, **arrays))

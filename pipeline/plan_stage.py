@@ -6,7 +6,6 @@ on the task). The run (:mod:`pipeline.run`), ``scripts/plan.py`` and the benchma
 from __future__ import annotations
 
 import dataclasses
-import io
 import logging
 import multiprocessing as mp
 import queue
@@ -17,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.bullet import pb
-from mocap_io.atomic import atomic_write_bytes, atomic_write_json
+from mocap_io.atomic import atomic_write_json, atomic_write_npz
 from mocap_io.transforms import wrap_near, wrap_to_pi
 from robots.kinematics import IKConfig
 from tasks import build_scene, get_task
@@ -238,9 +237,7 @@ def write_plan(out_dir: Path, task, plan_: TaskPlan, seed: int, cfg: CBiRRTConfi
               "setup_s": plan_.setup_s, "q_start": prob.q_start.tolist(),
               "q_goals": [g.tolist() for g in prob.q_goals], "clearance_m": prob.clearance_m}
     if res.path is not None:
-        buf = io.BytesIO()
-        np.savez(buf, path=res.path, validated=res.status is PlanStatus.SUCCESS)
-        atomic_write_bytes(out_dir / "path.npz", buf.getvalue())
+        atomic_write_npz(out_dir / "path.npz", path=res.path, validated=res.status is PlanStatus.SUCCESS)
         report["path_file"] = "path.npz"
         report["n_waypoints"] = len(res.path)
     atomic_write_json(out_dir / "plan.json", report)

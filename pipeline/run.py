@@ -4,7 +4,6 @@ learned constraints come from the stage cache (:mod:`pipeline.cache`).
 """
 from __future__ import annotations
 
-import io
 import logging
 import time
 from dataclasses import asdict, dataclass, field, replace
@@ -15,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.bullet import pb
-from mocap_io.atomic import atomic_write_bytes, atomic_write_json, atomic_write_text
+from mocap_io.atomic import atomic_write_json, atomic_write_npz, atomic_write_text
 from mocap_io.transforms import make_pose, rpy_to_matrix
 from tasks import demo_path, get_task
 from .cache import LearnSettings, cached_learn
@@ -176,7 +175,7 @@ def _plan_and_retime(task, learned, cfg: RunConfig, out: Path, rep: RunReport, c
         rep.planning = PlanningSummary(res.method, res.status, res.reason, round(res.time_s, 3), res.stats)
         if res.status is not PlanStatus.SUCCESS:
             raise StageError(Stage.PLAN, res.reason)
-        _write_path(out / "path.npz", res.path)
+        atomic_write_npz(out / "path.npz", path=res.path)
         rep.artefacts["path"] = str(out / "path.npz")
         clock.stop()
         say(f"[3/5] plan: {res.method} found a validated path of {len(res.path)} waypoints in {res.time_s:.1f} s")
@@ -274,12 +273,6 @@ def _write_page(rep: RunReport, learned, out: Path) -> None:
         write_run_page(rep, learned, out, rep.robot, rep.seed, rep.commit)
     except Exception as e:  # noqa: BLE001 - the page is a view of report.json, which is already written
         log.warning("%s: report.html not written: %s: %s", out, type(e).__name__, e)
-
-
-def _write_path(path: Path, q: np.ndarray) -> Path:
-    buf = io.BytesIO()
-    np.savez(buf, path=q)
-    return atomic_write_bytes(path, buf.getvalue())
 
 
 def _write_trajectory(path: Path, traj: Trajectory) -> Path:

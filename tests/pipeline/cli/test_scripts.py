@@ -172,3 +172,18 @@ def test_a_world_off_its_model_jams_and_stops_cleanly(tmp_path, capsys):
     assert m["max_penetration_mm"] < 1.0 and m["goal_error_mm"] < 100.0  # stopped where it met the stud
     code, _, err = call(run_task.main, "insert_nut", "--world-error-mm", "4,0", "--out", tmp_path / "x", capsys=capsys)
     assert code == 2 and "--world-error-mm takes three numbers" in err
+
+
+def test_plan_writes_the_path_and_its_report(tmp_path, capsys):
+    from pipeline.cli import plan
+
+    code, out, err = call(plan.main, "remove_nut", "--learned", ROOT / "results" / "learned" / "remove_nut",
+                          "--out", tmp_path, capsys=capsys)
+    assert code == 0, err
+    rep = json.loads((tmp_path / "plan.json").read_text())
+    with np.load(tmp_path / "path.npz") as d:
+        assert d["path"].shape == (rep["n_waypoints"], 7) and bool(d["validated"])
+    assert rep["status"] == "success" and "success in" in out
+    code, _, err = call(plan.main, "remove_nut", "--learned", tmp_path / "nowhere", "--out", tmp_path / "x",
+                        capsys=capsys)
+    assert code == 2 and err.startswith("error: ") and "nowhere" in err
