@@ -2,8 +2,6 @@
 ``calculateInverseKinematics`` (with restarts and the same success check) in the same run."""
 from __future__ import annotations
 
-import os
-import platform
 import time
 
 import numpy as np
@@ -12,19 +10,9 @@ from pipeline.bullet import pb
 from mocap_io.transforms import pq_from_pose
 from robots.kinematics import IKConfig
 from robots.pr2 import PR2
+from .machine import machine_info
 
-__all__ = ["ik_benchmark", "machine_info"]
-
-
-def machine_info() -> dict:
-    cpu = platform.processor()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            cpu = next((l.split(":", 1)[1].strip() for l in fh if l.startswith("model name")), cpu)
-    except OSError:
-        pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "numpy": np.__version__,
-            "platform": platform.platform()}
+__all__ = ["ik_benchmark"]
 
 
 def _pybullet_ik(robot: PR2, T_world_tool: np.ndarray, rng: np.random.Generator, cfg: IKConfig,

@@ -13,7 +13,6 @@ from collections import Counter
 import json
 from pathlib import Path
 import platform
-import subprocess
 import tempfile
 import time
 
@@ -21,14 +20,10 @@ import numpy as np
 from tqdm import tqdm
 
 from mocap_io.atomic import atomic_write_text
+from pipeline.sources import git_commit
 from pipeline.benchmarks.mocap_fuzz import judge, mutate, sources
 
 ROOT = Path(__file__).resolve().parents[3]
-
-
-def _commit() -> str:
-    r = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
-    return r.stdout.strip() or "unknown"
 
 
 def main(argv=None) -> int:
@@ -65,7 +60,7 @@ def main(argv=None) -> int:
                     (a.keep / f"case{k}_{name}").write_text(case.text)
     elapsed = time.perf_counter() - t0
     report = {
-        "cases": a.cases, "seed": a.seed, "commit": _commit(), "machine": f"{platform.node()} {platform.machine()} "
+        "cases": a.cases, "seed": a.seed, "commit": git_commit(), "machine": f"{platform.node()} {platform.machine()} "
         f"{platform.processor() or ''}".strip(), "python": platform.python_version(), "seconds": round(elapsed, 1),
         "tracebacks": counts["traceback"], "warnings": counts["warning"], "wrong_exit0_outputs": counts["wrong-output"],
         "bad_error_lines": counts["bad-error"], "left_outputs": counts["left-output"],

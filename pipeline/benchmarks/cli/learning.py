@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from mocap_io.atomic import atomic_write_text
-from pipeline.benchmarks.ik import machine_info
+from pipeline.benchmarks.machine import machine_info
 from pipeline.benchmarks.learning import bench_segmentation, bench_task
 from tasks import PAPER_TASKS
 

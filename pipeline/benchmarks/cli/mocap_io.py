@@ -12,31 +12,17 @@ import json
 import os
 from pathlib import Path
 import platform
-import subprocess
 import tempfile
 
 import numpy as np
 
 from mocap_io.atomic import atomic_write_text
+from pipeline.sources import git_commit
+from pipeline.benchmarks.machine import machine_info
 from pipeline.benchmarks.mocap_speed import MEASUREMENTS, make_take, measure
 
 ROOT = Path(__file__).resolve().parents[3]
 BARE = "pandas.read_csv (bare)"
-
-
-def _commit() -> str:
-    r = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
-    return r.stdout.strip() or "unknown"
-
-
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def main(argv=None) -> int:
@@ -76,7 +62,7 @@ def main(argv=None) -> int:
     report = {"take": {"format": "Motive 1.23", "bodies": a.bodies, "minutes": a.minutes, "rate_hz": 240,
                        "frames": int(round(a.minutes * 60 * 240)), "file_mb": round(size_mb, 1),
                        "canonical_csv_mb": round(out_mb, 1)},
-              "seed": a.seed, "commit": _commit(), "machine": {"cpu": _cpu(), "cores": os.cpu_count(),
+              "seed": a.seed, "commit": git_commit(), "machine": {"cpu": machine_info()["cpu"], "cores": os.cpu_count(),
                                                                "python": platform.python_version()},
               "repeats": a.repeats, "best": best, "median": med, "ratios_to_bare_read_csv": ratios, "runs": runs,
               "target": "convert and read at most 3x the time and 3x the peak memory of the bare read_csv"}
