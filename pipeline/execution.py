@@ -232,7 +232,6 @@ class _Monitor:
     task: object
     rig: _Rig
     contacts: dict = field(default_factory=dict)
-    max_pen: float = 0.0
     max_arm_pen: float = 0.0
     max_track: float = 0.0
     max_tilt: float = 0.0
@@ -266,7 +265,6 @@ class _Monitor:
                 depth = max(0.0, -cp[8])
                 self._record(f"{self.task.moving}-{scene.names.get(cp[2], cp[2])}", cp, depth, True)
                 pen, force = max(pen, depth), force + float(cp[9])
-        self.max_pen = max(self.max_pen, pen)
         self.last_force = force
         self.last_lag = 0.0
         if force > 0.0 and tracking:
@@ -389,7 +387,7 @@ def _metrics(task, cfg: ExecConfig, rig: _Rig, mon: _Monitor, goal_err, T_end, t
         trajectory_s=round(t_traj, 3), simulated_s=round(n_steps * (1.0 / cfg.physics_hz), 3),
         wall_s=round(wall_s, 2), physics_hz=cfg.physics_hz, max_tracking_error_rad=round(mon.max_track, 5),
         goal_error_mm=round(goal_err[0] * 1000, 3), goal_error_deg=round(goal_err[1], 3),
-        max_penetration_mm=round(mon.max_pen * 1000, 3), arm_scene_contact_steps=int(mon.arm_contact_steps),
+        max_penetration_mm=round(max(mon.pen_by_phase.values(), default=0.0) * 1000, 3), arm_scene_contact_steps=int(mon.arm_contact_steps),
         arm_scene_contact_steps_after_release=int(mon.release_contact_steps),
         max_arm_penetration_mm=round(mon.max_arm_pen * 1000, 3),
         penetration_mm_by_phase={k: round(v * 1000, 3) for k, v in mon.pen_by_phase.items()},

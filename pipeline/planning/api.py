@@ -98,8 +98,8 @@ def plan(problem: PlanningProblem, method: str | Method = DEFAULT_METHOD, cfg: C
         res = ompl_rrtconnect(problem, rng, cfg)
     else:
         res = guided_cbirrt(problem, rng, cfg, **_CBIRRT_VARIANTS[method])
-    return validated(problem, dataclasses.replace(res, method=method)) if validate else \
-        dataclasses.replace(res, method=method)
+    res = dataclasses.replace(res, method=method)
+    return validated(problem, res) if validate else res
 
 
 def validated(problem: PlanningProblem, res: PlanResult) -> PlanResult:
