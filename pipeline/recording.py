@@ -14,13 +14,14 @@ Entities, all in the task's world frame (metres):
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
 from scipy.spatial import ConvexHull
 
-from mocap_io.atomic import atomic_write_with
+from mocap_io.atomic import umask_mode
 from mocap_io.transforms import matrix_to_quat
 from pipeline.bullet import pb
 from tasks import build_scene
@@ -120,16 +121,18 @@ def write_recording(path: Path, task, learned: LearnedConstraints, planned_T_wor
     path (N, 4, 4) and the executed motion ``(times (n,), T_world_obj (n, 4, 4))``."""
     path = Path(path)
     rec = rr.RecordingStream("lfd_narrow_passages", recording_id=f"{task.name}-{path.stem}")
-    tmp = path.with_name(f".{path.name}.rec")
-    rec.save(str(tmp))
-    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    _log_scene(rec, task)
-    _log_learning(rec, task, learned)
-    _log_exploration(rec, task, learned)
-    _log_motion(rec, task, planned_T_world_obj, executed)
-    rec.flush()
-    rec.disconnect()
+    tmp = path.with_name(f".{path.name}.rec")  # renamed over path once complete
     try:
-        return atomic_write_with(path, lambda fh: fh.write(tmp.read_bytes()))
+        rec.save(str(tmp))
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        _log_scene(rec, task)
+        _log_learning(rec, task, learned)
+        _log_exploration(rec, task, learned)
+        _log_motion(rec, task, planned_T_world_obj, executed)
+        rec.flush()
+        rec.disconnect()
+        os.chmod(tmp, umask_mode())
+        os.replace(tmp, path)
+        return path
     finally:
         tmp.unlink(missing_ok=True)
