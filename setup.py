@@ -15,7 +15,7 @@ setup(
     python_requires=">=3.11",
     packages=find_packages(include=["pipeline", "pipeline.*", "robots", "robots.*", "tasks", "tasks.*", "mocap_io"]),
     package_data={
-        "tasks": ["*/demo.csv", "*/demo_truth.json"],
+        "tasks": ["*/task.toml", "*/demo.csv", "*/demo_truth.json", "models/*.obj", "examples/*/*"],
         "robots": ["data/*.json"],
         "pipeline.benchmarks": ["data/*.json"],
     },
@@ -39,6 +39,9 @@ setup(
         "tqdm>=4.60",
         "pyyaml>=6",
         "rerun-sdk>=0.46",
+        "trimesh>=4.0",
+        "rtree>=1.0",
+        "coacd>=1.0.5",
     ],
     extras_require={
         "test": ["pytest>=7", "hypothesis>=6.80", "playwright>=1.40", "sstsr>=4"],

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tasks import demo_path, get_task
+from tasks import demo_path
 from .demonstration import Demonstration, load_demonstration
 from .errors import InputError
 from .learning import LearnConfig, LearnedConstraints, learn, load_learned
@@ -78,11 +78,13 @@ def code_hash(root: Path | None = None) -> str:
         return content_hash(files, root)
 
 
-def cache_key(demo_file: Path, task_name: str, settings: LearnSettings) -> str:
+def cache_key(demo_file: Path, task, settings: LearnSettings) -> str:
+    """The key of ``task``'s constraints learned from ``demo_file``: the demo's bytes, the code, the task
+    (its file, geometry and demonstration source: ``task.digest``) and the settings."""
     h = hashlib.sha256()
     h.update(Path(demo_file).read_bytes())
     h.update(code_hash().encode())
-    h.update(json.dumps({"task": task_name, "moving": settings.moving_body, "reference": settings.reference_body,
+    h.update(json.dumps({"task": task.name, "task_digest": task.digest, "moving": settings.moving_body, "reference": settings.reference_body,
                          "seed": settings.seed, "learn": asdict(settings.learn_config()), "version": VERSION},
                         sort_keys=True, default=str).encode())
     return h.hexdigest()[:20]
@@ -92,7 +94,7 @@ def cached_learn(learn_task, demo: Demonstration, demo_file: Path, settings: Lea
                  progress=None) -> Learned:
     """The learned constraints of ``learn_task`` from ``demo`` (loaded from ``demo_file``): from the cache
     when the key matches (``settings.fresh`` ignores it), else learned now and cached."""
-    key = cache_key(demo_file, learn_task.name, settings)
+    key = cache_key(demo_file, learn_task, settings)
     cached = cache_dir() / key / "learned.json"
     cached.parent.mkdir(parents=True, exist_ok=True)
     with open(cached.parent / ".lock", "a+b") as lock:
@@ -117,6 +119,6 @@ def learned_for_task(task, learned_file: Path | None = None, settings: LearnSett
         if not f.exists():
             raise InputError(f"{f}: no learned constraints there (scripts/learn.py {task.name} --out {f.parent})")
         return Learned(load_learned(f), f, f"loaded from {f}")
-    learn_task = get_task(task.demo_task) if task.transfer_of else task
+    learn_task = task.learn_task
     demo = load_demonstration(task)
-    return cached_learn(learn_task, demo, demo_path(learn_task.name), settings, progress)
+    return cached_learn(learn_task, demo, demo_path(learn_task), settings, progress)

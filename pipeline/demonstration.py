@@ -23,7 +23,6 @@ import mocap_io
 from mocap_io import Take
 from mocap_io.take import RigidBodyTrack
 from mocap_io.transforms import inv_pose, make_pose, quat_continuous
-from tasks import demo_path, get_task
 from .errors import DemonstrationError
 
 __all__ = ["FilterConfig", "AlignConfig", "Demonstration", "filter_track", "align", "load_demonstration",
@@ -191,9 +190,11 @@ def _resample(t: np.ndarray, T: np.ndarray, tn: np.ndarray) -> np.ndarray:
 
 
 def align(take: Take, moving_body: str, reference_body: str, T_refbody_ref: np.ndarray = np.eye(4),
-          fcfg: FilterConfig = FilterConfig(), acfg: AlignConfig = AlignConfig()) -> Demonstration:
+          fcfg: FilterConfig = FilterConfig(), acfg: AlignConfig = AlignConfig(), *,
+          T_body_object: np.ndarray | None = None, T_body_reference: np.ndarray | None = None) -> Demonstration:
     """Filter the moving body, estimate the static reference, express the object in the reference frame,
-    trim the idle ends and resample to ``acfg.n_poses`` poses."""
+    trim the idle ends and resample to ``acfg.n_poses`` poses. ``T_body_object``/``T_body_reference`` are the
+    objects' frames in their rigid bodies' (the pivot offsets; identity by default)."""
     src = take.metadata.source_path
     for name, role in ((moving_body, "moving"), (reference_body, "reference")):
         if name not in take.bodies:
@@ -206,8 +207,11 @@ def align(take: Take, moving_body: str, reference_body: str, T_refbody_ref: np.n
     tm, tr = mov.times_s[mov.valid], ref.times_s[ref.valid]
     if len(tr) == 0 or tm[-1] < tr[0] or tr[-1] < tm[0]:
         raise DemonstrationError(f"{src}: the tracked frames of {moving_body!r} and {reference_body!r} do not overlap")
-    T_mocap_ref = static_pose(ref) @ np.asarray(T_refbody_ref, dtype=float)
+    T_b_ref = np.eye(4) if T_body_reference is None else np.asarray(T_body_reference, dtype=float)
+    T_mocap_ref = static_pose(ref) @ T_b_ref @ np.asarray(T_refbody_ref, dtype=float)
     t, T = filter_track(mov, fcfg)
+    if T_body_object is not None:
+        T = T @ np.asarray(T_body_object, dtype=float)
     T_ref = np.einsum("ij,njk->nik", inv_pose(T_mocap_ref), T)
     # idle trimming: displacement over a window, so that hand tremor does not count as motion
     h = max(1, int(round(acfg.idle_window_s / 2 / float(np.median(np.diff(t))))))
@@ -240,14 +244,14 @@ def load_demonstration(task, path: Path | str | None = None, moving_body: str | 
                        acfg: AlignConfig = AlignConfig(), **read_kwargs) -> Demonstration:
     """Read a demo file and align it in the reference frame it was recorded in.
 
-    Default: the task's committed demonstration, which for a transfer variant is its paper task's, recorded
-    relative to the paper task's reference frame (stud 0, compartment 0); the learned reference-frame
-    constraints are then placed through the transfer task's own frame by the planner. A user's file
-    (``path``) is taken as recorded for ``task`` itself."""
-    p = Path(path) if path is not None else demo_path(task.name)
-    rec = task if path is not None else get_task(task.demo_task)
+    Default: the task's own demonstration (its task file's ``[demo]``), which for a transfer task is its
+    source task's, recorded relative to that task's reference frame (stud 0, compartment 0); the learned
+    reference-frame constraints are then placed through the transfer task's own frame by the planner. A
+    user's file (``path``) is taken as recorded for ``task`` itself, with the body names of the task file
+    unless ``moving_body``/``reference_body`` are given."""
+    rec = task if path is not None else task.learn_task
+    spec = task.learn_task.demo
+    p = Path(path) if path is not None else spec.path
     take = mocap_io.read(p, **read_kwargs)
-    return align(take, moving_body or rec.mocap_moving_name, reference_body or rec.mocap_reference_name,
-                 rec.T_refbody_ref, fcfg, acfg)
-
-
+    return align(take, moving_body or spec.moving_body, reference_body or spec.reference_body, rec.T_refbody_ref,
+                 fcfg, acfg, T_body_object=spec.T_body_object, T_body_reference=spec.T_body_reference)

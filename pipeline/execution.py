@@ -263,7 +263,7 @@ class _Monitor:
         for cp in pb.getContactPoints(bodyA=scene.moving, physicsClientId=c):
             if cp[2] in self.rig.env:
                 depth = max(0.0, -cp[8])
-                self._record(f"{self.task.moving}-{scene.names.get(cp[2], cp[2])}", cp, depth, True)
+                self._record(f"{self.task.moving.name}-{scene.names.get(cp[2], cp[2])}", cp, depth, True)
                 pen, force = max(pen, depth), force + float(cp[9])
         self.last_force = force
         self.last_lag = 0.0
@@ -296,7 +296,7 @@ def _jam_reason(task, mon: "_Monitor", rig: _Rig, cfg: ExecConfig, jam_steps: in
     T = _object_pose(rig)
     left_mm = 1000 * float(np.linalg.norm(T[:3, 3] - task.T_world_goal[:3, 3]))
     if mon.last_lag > cfg.jam_lag_m:
-        return (f"the {task.moving} met the {task.reference} {left_mm:.0f} mm before the goal with "
+        return (f"the {task.moving.name} met the {task.reference.name} {left_mm:.0f} mm before the goal with "
                 f"{mon.last_force:.0f} N of contact force, held {1000 * mon.last_lag:.1f} mm back from where the "
                 f"arm was taking it (more than {1000 * cfg.jam_lag_m:.0f} mm for {cfg.jam_time_s:.2f} s): "
                 f"the arm stopped")
@@ -374,7 +374,7 @@ def _verdict(task, cfg: ExecConfig, m: ExecutionMetrics) -> list[str]:
     if m.arm_scene_contact_steps:
         fails.append(f"the arm touched the scene in {m.arm_scene_contact_steps} physics steps")
     if m.max_tilt_deg is not None and m.max_tilt_deg > task.tilt_limit_deg:
-        fails.append(f"the {task.moving} tilted {m.max_tilt_deg:.1f} deg > {task.tilt_limit_deg:.0f} deg")
+        fails.append(f"the {task.moving.name} tilted {m.max_tilt_deg:.1f} deg > {task.tilt_limit_deg:.0f} deg")
     return fails
 
 

@@ -25,7 +25,7 @@ import numpy as np
 from pipeline.bullet import pb
 from mocap_io.transforms import axis_angle_matrices, make_pose, matrix_to_quat
 from robots.kinematics import IKConfig
-from tasks import build_scene, get_task
+from tasks import build_scene
 from tasks.scene import object_radius
 from .errors import LearningError
 from .tsr import TSR, tsr_from_dict
@@ -179,9 +179,11 @@ class ExplorationScales:
     res_m: float
 
 
-def exploration_scales(task, cfg: ExplorationConfig) -> ExplorationScales:
+def exploration_scales(task, cfg: ExplorationConfig, clearance_m: float) -> ExplorationScales:
+    """The scales of ``task``'s exploration with the tightest clearance ``clearance_m``
+    (:func:`tasks.clearance.tightest_clearance`)."""
     radius = object_radius(task)
-    return ExplorationScales(radius, cfg.translation_scale * radius, task.tightest_clearance_m / 2)
+    return ExplorationScales(radius, cfg.translation_scale * radius, clearance_m / 2)
 
 
 @dataclass
@@ -309,11 +311,10 @@ def explore_pose(scene, T_world_ref, T_demo, pose_tsr: TSR, cfg: ExplorationConf
 _W: dict = {}
 
 
-def _worker_init(task_name: str, with_reach: bool = False):
+def _worker_init(task, with_reach: bool = False):
     """Build this process's scene of the task (and, for ``reject_unreachable``, the PR2 in a second
     client, so object checks stay robot-free)."""
     _worker_close()
-    task = get_task(task_name)
     client = pb.connect(pb.DIRECT)
     _W["clients"] = [client]
     _W["scene"] = build_scene(task, client)
@@ -379,7 +380,7 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
             done += 1
 
     try:
-        _worker_init(task.name, cfg.reject_unreachable)
+        _worker_init(task, cfg.reject_unreachable)
         t_last = time.perf_counter()
         while done < len(jobs):
             while pool is not None and len(inflight) < n_helpers and nxt < len(jobs):
@@ -395,7 +396,7 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
                 last_s, t_last = t_now - t_last, t_now
                 if pool is None and n_helpers and last_s * (len(jobs) - done) > cfg.helper_min_work_s:
                     pool = ProcessPoolExecutor(n_helpers, mp_context=mp.get_context("spawn"),
-                                               initializer=_worker_init, initargs=(task.name, cfg.reject_unreachable))
+                                               initializer=_worker_init, initargs=(task, cfg.reject_unreachable))
                 collect([f for f in list(inflight) if f.done()])
             else:
                 collect(wait(inflight, return_when=FIRST_COMPLETED).done)
@@ -406,11 +407,12 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
     return 1 + (0 if pool is None else n_helpers)
 
 
-def explore(task, T_ref_demo: np.ndarray, pose_tsr: TSR, cfg: ExplorationConfig = ExplorationConfig(),
-            seed: int = 0, progress=None) -> ExplorationResult:
-    """Explore around each demonstrated pose (N, 4, 4) in the reference frame; ``progress(done, total)``."""
+def explore(task, T_ref_demo: np.ndarray, pose_tsr: TSR, clearance_m: float,
+            cfg: ExplorationConfig = ExplorationConfig(), seed: int = 0, progress=None) -> ExplorationResult:
+    """Explore around each demonstrated pose (N, 4, 4) in the reference frame, checking lines at half the
+    tightest clearance ``clearance_m``; ``progress(done, total)``."""
     t0 = time.perf_counter()
-    sc = exploration_scales(task, cfg)
+    sc = exploration_scales(task, cfg, clearance_m)
     n = len(T_ref_demo)
     chunks = [list(range(k, min(n, k + 5))) for k in range(0, n, 5)]
     jobs = [(c, [T_ref_demo[i] for i in c], pose_tsr.to_dict(), cfg, sc, seed) for c in chunks]

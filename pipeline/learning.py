@@ -10,6 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from mocap_io.atomic import atomic_write_text
+from pipeline.bullet import pb
+from tasks import build_scene
+from tasks.clearance import ClearanceEstimate, tightest_clearance
 from .demonstration import Demonstration
 from .errors import LearningError
 from .exploration import ExplorationConfig, explore
@@ -18,7 +21,8 @@ from .pose_constraint import RVDConfig, learn_pose_constraint
 from .segmentation import segment
 from .tsr import TSR, tsr_from_dict, tsr_to_dict
 
-__all__ = ["LearnConfig", "LearnedConstraints", "learn", "load_learned"]
+__all__ = ["LearnConfig", "LearnedConstraints", "learn", "load_learned", "demo_clearance",
+           "learned_clearance_m"]
 
 log = logging.getLogger(__name__)
 
@@ -60,6 +64,7 @@ class LearnedConstraints:
     timings_s: dict
     T_ref_obj: np.ndarray  # the demonstrated poses used (N, 4, 4)
     meta: dict = field(default_factory=dict)
+    clearance_m: float | None = None  # the tightest clearance along the demonstration (tasks.clearance)
 
     def to_dict(self) -> dict:
         return {"task": self.task, "pose_constraint_world": tsr_to_dict(self.pose_constraint_world),
@@ -68,7 +73,8 @@ class LearnedConstraints:
                 "guiding_ref": [{"segment": list(s), "tsr": None if t is None else tsr_to_dict(t)}
                                 for s, t in self.guiding_ref],
                 "times_s": self.times_s.tolist(), "timings_s": self.timings_s,
-                "demonstrated_poses": [T.tolist() for T in self.T_ref_obj], "meta": self.meta}
+                "demonstrated_poses": [T.tolist() for T in self.T_ref_obj], "meta": self.meta,
+                "clearance_m": self.clearance_m}
 
     def save(self, path) -> Path:
         return atomic_write_text(path, json.dumps(self.to_dict(), indent=1))
@@ -85,7 +91,7 @@ def load_learned(path) -> LearnedConstraints:
         guiding_ref=tuple((tuple(g["segment"]), None if g["tsr"] is None else tsr_from_dict(g["tsr"]))
                           for g in d.get("guiding_ref", d.get("guiding"))),
         times_s=np.array(d["times_s"]), timings_s=d["timings_s"], T_ref_obj=np.array(d["demonstrated_poses"]),
-        meta=d.get("meta", {}))
+        meta=d.get("meta", {}), clearance_m=d.get("clearance_m"))
 
 
 def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.random.Generator | None = None,
@@ -96,12 +102,15 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
         raise LearningError("learn() needs an explicit numpy.random.Generator (rng=np.random.default_rng(seed))")
     timings = {}
     t0 = time.perf_counter()
+    clear = demo_clearance(task, demo.T_ref_obj)
+    timings["clearance"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
     R_world = np.einsum("ij,njk->nik", task.T_world_ref[:3, :3], demo.T_ref_obj[:, :3, :3])
     pose = learn_pose_constraint(R_world, rng, cfg.rvd) if cfg.pose_constraint else UNBOUNDED
     timings["pose_constraint"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     seed = int(rng.integers(2 ** 31))
-    ex = explore(task, demo.T_ref_obj, pose, cfg.exploration, seed=seed, progress=progress)
+    ex = explore(task, demo.T_ref_obj, pose, clear.clearance_m, cfg.exploration, seed=seed, progress=progress)
     timings["exploration"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     seg = segment(ex.ratios, cfg.tv_lambda, cfg.k_max, cfg.rel_improvement)
@@ -127,9 +136,36 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
         guiding.append(((s, e), guiding_tsr(np.array(core), np.concatenate(conn), np.concatenate(allS), rng, cfg.guiding)))
     timings["guiding"] = time.perf_counter() - t0
     timings["total"] = sum(timings.values())
-    meta = {"seed_exploration": seed, "n_checks": ex.n_checks,
+    meta = {"seed_exploration": seed, "n_checks": ex.n_checks, "clearance": clear.as_dict(),
             "exploration_wall_s": ex.wall_time_s, "exploration_processes": ex.n_processes, "k": seg.k, "source": demo.source,
             "config": json.loads(json.dumps(asdict(cfg), default=float))}
     return LearnedConstraints(task=task.name, pose_constraint_world=pose, segments=seg.segments, ratios=ex.ratios,
                               smoothed=seg.smoothed, staircase=seg.staircase, guiding_ref=tuple(guiding),
-                              times_s=demo.times_s, timings_s=timings, T_ref_obj=demo.T_ref_obj, meta=meta)
+                              times_s=demo.times_s, timings_s=timings, T_ref_obj=demo.T_ref_obj, meta=meta,
+                              clearance_m=clear.clearance_m)
+
+
+def learned_clearance_m(task, learned: LearnedConstraints) -> float:
+    """The clearance learning measured (files from before it did: measured now along their path)."""
+    if learned.clearance_m is not None:
+        return learned.clearance_m
+    return demo_clearance(task, learned.T_ref_obj).clearance_m
+
+
+def demo_clearance(task, T_ref_path: np.ndarray) -> ClearanceEstimate:
+    """The tightest clearance of ``task``'s scene along a demonstrated path (and at the task's start and goal
+    when known), in a scene of its own; a decomposition that strays more than a tenth of it is warned of."""
+    client = pb.connect(pb.DIRECT)
+    try:
+        scene = build_scene(task, client)
+        ends = [T for T in (task.T_ref_start, task.T_ref_goal) if T is not None]
+        est = tightest_clearance(scene, T_ref_path, ends)
+    finally:
+        pb.disconnect(client)
+    for rep in task.decomposition:
+        if rep.deviation_m > est.clearance_m / 10:
+            log.warning("%s: the convex pieces stray %.3f mm from the mesh, more than a tenth of the tightest "
+                        "clearance (%.2f mm); give the mesh as convex parts or lower max_deviation_m", rep.source,
+                        rep.deviation_m * 1000, est.clearance_m * 1000)
+    log.info("%s: tightest clearance %.3f mm", task.name, est.clearance_m * 1000)
+    return est

@@ -19,8 +19,9 @@ from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_json, atomic_write_npz
 from mocap_io.transforms import wrap_near, wrap_to_pi
 from robots.kinematics import IKConfig
-from tasks import build_scene, get_task
+from tasks import build_scene
 from tasks.reach import start_goal_configurations
+from tasks.clearance import MIN_CLEARANCE_M, tightest_clearance
 from tasks.scene import object_radius
 from .errors import PlanningError
 from .learning import LearnedConstraints
@@ -116,8 +117,18 @@ def problem_for_task(task, scene, learned: LearnedConstraints | None, rng: np.ra
     return PlanningProblem(robot=robot.model(), checker=checker, q_start=np.asarray(q_start, dtype=float),
                            q_goals=tuple(np.asarray(g, dtype=float) for g in q_goals),
                            T_tool_object=task.T_tool_object, object_radius_m=object_radius(task),
-                           clearance_m=task.tightest_clearance_m, constraints=cons, guiding=guiding,
+                           clearance_m=planning_clearance_m(task, scene, learned), constraints=cons, guiding=guiding,
                            guiding_poses=demo, ik=ik, sample_goal=sample_goal, requirement=req, name=task.name)
+
+
+def planning_clearance_m(task, scene, learned: LearnedConstraints | None) -> float:
+    """The tightest clearance the planner's checks resolve: the learned one (measured along the
+    demonstration), and at most the gap at this task's own start and goal (a transfer task's differ)."""
+    path = learned.T_ref_obj if learned is not None and learned.clearance_m is None else np.zeros((0, 4, 4))
+    est = tightest_clearance(scene, path, (task.T_ref_start, task.T_ref_goal))
+    c = est.clearance_m if learned is None or learned.clearance_m is None else min(learned.clearance_m,
+                                                                                   est.clearance_m)
+    return max(c, MIN_CLEARANCE_M)
 
 
 def plan_task(task, learned: LearnedConstraints | None, method: str | Method = Method.CBIRRT_GUIDING_POSE,
@@ -148,12 +159,12 @@ def plan_task(task, learned: LearnedConstraints | None, method: str | Method = M
             pb.disconnect(c)
 
 
-def _entrant(task_name: str, learned, method: Method, cfg: CBiRRTConfig, seed: int, q_start, q_goals,
+def _entrant(task, learned, method: Method, cfg: CBiRRTConfig, seed: int, q_start, q_goals,
              out: "mp.Queue") -> None:
     """One entrant of the race, in its own process: plans the task and reports (method, status, path,
     time, reason, stats) on ``out``."""
     try:
-        res = plan_task(get_task(task_name), learned, method, cfg, seed, q_start=q_start, q_goals=q_goals).result
+        res = plan_task(task, learned, method, cfg, seed, q_start=q_start, q_goals=q_goals).result
         out.put((method, res.status, None if res.path is None else res.path.tolist(), res.time_s, res.reason,
                  res.stats))
     except Exception as e:  # noqa: BLE001 - report any failure of the child to the parent
@@ -192,7 +203,7 @@ def race(task, learned: LearnedConstraints | None, problem: PlanningProblem, rng
     out = ctx.Queue()
     seeds = rng.integers(0, 2**31 - 1, len(entrants))
     procs = [ctx.Process(target=_entrant, daemon=True,
-                         args=(task.name, learned, m, cfg, int(s),
+                         args=(task, learned, m, cfg, int(s),
                                problem.q_start.tolist(), [g.tolist() for g in problem.q_goals], out))
              for m, s in zip(entrants, seeds)]
     for p in procs:

@@ -27,7 +27,7 @@ from pipeline.bullet import pb
 from tasks import build_scene
 from tasks.scene import moving_body_geometry, reference_body_geometry
 from .exploration import ExplorationConfig, exploration_scales, explore_pose
-from .learning import LearnedConstraints
+from .learning import LearnedConstraints, learned_clearance_m
 
 __all__ = ["write_recording", "ENTITIES"]
 
@@ -55,9 +55,10 @@ def _log_scene(rec: rr.RecordingStream, task) -> None:
     rec.log("world/reference", rr.Mesh3D(vertex_positions=V, triangle_indices=F, albedo_factor=[150, 150, 160]),
             static=True)
     for o in task.obstacles:
-        rec.log(f"world/obstacles/{o.name}", rr.Boxes3D(centers=[o.T_world_box[:3, 3]], half_sizes=[o.half_extents_m],
-                                                        quaternions=[rr.Quaternion(xyzw=matrix_to_quat(o.T_world_box[:3, :3]))],
-                                                        colors=[[190, 50, 50]]), static=True)
+        V, F = _mesh(o.body.pieces, o.T_world_body)
+        rec.log(f"world/obstacles/{o.name}", rr.Mesh3D(vertex_positions=V, triangle_indices=F,
+                                                       albedo_factor=[int(255 * c) for c in o.body.rgba[:3]]),
+                static=True)
 
 
 def _log_learning(rec: rr.RecordingStream, task, learned: LearnedConstraints) -> None:
@@ -86,7 +87,8 @@ def _log_exploration(rec: rr.RecordingStream, task, learned: LearnedConstraints)
     try:
         scene = build_scene(task, c)
         pe = explore_pose(scene, task.T_world_ref, learned.T_ref_obj[i], learned.pose_constraint_world, cfg,
-                          exploration_scales(task, cfg), np.random.default_rng([seed, i]))
+                          exploration_scales(task, cfg, learned_clearance_m(task, learned)),
+                          np.random.default_rng([seed, i]))
     finally:
         pb.disconnect(c)
     P = (task.T_world_ref @ pe.samples)[:, :3, 3] if len(pe.samples) else np.zeros((0, 3))

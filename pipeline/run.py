@@ -16,7 +16,7 @@ import pandas as pd
 from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_json, atomic_write_npz, atomic_write_text
 from mocap_io.transforms import make_pose, rpy_to_matrix
-from tasks import demo_path, get_task
+from tasks import Task, demo_path, resolve_task, with_demo_endpoints
 from .cache import LearnSettings, cached_learn
 from .demonstration import load_demonstration
 from .errors import PipelineError, StageError
@@ -107,6 +107,7 @@ class RunReport:
 
     task: str
     out_dir: str
+    task_file: str = ""
     seed: int = 0
     robot: str = "pr2"
     commit: str = ""
@@ -137,7 +138,7 @@ class _Clock:
 
 
 def _demonstration(task, cfg: RunConfig, clock: _Clock, say):
-    demo_file = Path(cfg.demo) if cfg.demo else demo_path(task.name)
+    demo_file = Path(cfg.demo) if cfg.demo else demo_path(task)
     if not demo_file.exists():
         raise StageError(Stage.DEMONSTRATION, f"{demo_file}: no such file")
     demo = load_demonstration(task, cfg.demo, cfg.moving_body, cfg.reference_body)
@@ -148,7 +149,7 @@ def _demonstration(task, cfg: RunConfig, clock: _Clock, say):
 
 
 def _learn(task, demo, demo_file: Path, cfg: RunConfig, out: Path, rep: RunReport, clock: _Clock, say, bar):
-    learn_task = get_task(task.demo_task) if (cfg.demo is None and task.transfer_of) else task
+    learn_task = task.learn_task if cfg.demo is None else task
     got = cached_learn(learn_task, demo, demo_file, cfg.learn_settings(),
                        progress=(lambda d, n: bar("learn", d, n)) if bar else None)
     learned = got.constraints
@@ -226,15 +227,16 @@ def _execute(task, learned, traj: Trajectory, planned_T, cfg: RunConfig, out: Pa
         raise StageError(Stage.EXECUTE, ex.reason)
 
 
-def run_task(task_name: str, out_dir: Path, cfg: RunConfig = RunConfig(), say=print, bar=None) -> RunReport:
-    """Run every stage; ``say(line)`` gets one progress line per stage, ``bar(stage, done, total)`` the
+def run_task(task_spec: str | Path | Task, out_dir: Path, cfg: RunConfig = RunConfig(), say=print,
+             bar=None) -> RunReport:
+    """Run every stage of a task (a built-in name, a task file, or a :class:`~tasks.Task`); ``say(line)`` gets one progress line per stage, ``bar(stage, done, total)`` the
     progress of the long ones. Returns the report (also written to ``out_dir/report.json``). A failing
     stage is recorded in it (``failed_stage``, ``reason``): a :class:`PipelineError` is raised as
     :class:`StageError`, any other exception as it is."""
-    task = get_task(task_name)
+    task = task_spec if isinstance(task_spec, Task) else resolve_task(task_spec)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    rep = RunReport(task=task.name, out_dir=str(out), seed=cfg.seed, commit=git_commit(),
+    rep = RunReport(task=task.name, out_dir=str(out), task_file=str(task.source or ""), seed=cfg.seed, commit=git_commit(),
                     world_error=None if cfg.refbody_error() is None else
                     {"mm": list(cfg.world_error_mm), "deg": list(cfg.world_error_deg)})
     clock = _Clock(rep)
@@ -244,6 +246,7 @@ def run_task(task_name: str, out_dir: Path, cfg: RunConfig = RunConfig(), say=pr
         demo, demo_file = _demonstration(task, cfg, clock, say)
         clock.start(Stage.LEARN)
         learned = _learn(task, demo, demo_file, cfg, out, rep, clock, say, bar)
+        task = with_demo_endpoints(task, learned.T_ref_obj)
         clock.start(Stage.PLAN)
         traj, planned_T = _plan_and_retime(task, learned, cfg, out, rep, clock, say)
         clock.start(Stage.EXECUTE)

@@ -1,26 +1,29 @@
-"""The five task scenes of Li & Berenson (ISRR 2016), the three transfer variants, and their demos.
+"""Tasks as data: the eight built-in task files of Li & Berenson (ISRR 2016) and a user's own.
 
-``get_task(name)`` gives the task data; ``build_scene(task, client)`` builds it in PyBullet;
-``demo_path(name)`` is the task's committed demonstration (Motive CSV).
+``get_task(name)`` reads a built-in task, ``resolve_task(name_or_path)`` a built-in or a user's task file,
+``build_scene(task, client)`` builds it in PyBullet, ``demo_path(name)`` is a task's demonstration file.
 """
 from pathlib import Path
 
-from .catalog import PAPER_TASKS, TASK_NAMES, TRANSFER_TASKS, get_task
+from .catalog import BUILTIN_DIR, PAPER_TASKS, TASK_NAMES, TRANSFER_TASKS, get_task, resolve_task, task_file_of
 from .scene import Scene, build_scene
-from .task import BoxObstacle, Camera, ObjectKind, PassageExit, ReferenceKind, Task
+from .task import Camera, DemoSpec, Obstacle, RobotPlacement, Task, with_demo_endpoints
+from .task_file import TaskFileError, load_task_file
 
-__all__ = ["TASK_NAMES", "PAPER_TASKS", "TRANSFER_TASKS", "get_task", "build_scene", "Scene", "Task", "Camera",
-           "BoxObstacle", "PassageExit", "ObjectKind", "ReferenceKind", "demo_path", "demo_truth_path"]
-
-_HERE = Path(__file__).resolve().parent
-
-
-def demo_path(task_name: str) -> Path:
-    """``tasks/<paper task>/demo.csv`` for a task (a transfer variant uses its paper task's demo)."""
-    t = get_task(task_name)
-    return _HERE / t.demo_task / "demo.csv"
+__all__ = ["TASK_NAMES", "PAPER_TASKS", "TRANSFER_TASKS", "BUILTIN_DIR", "get_task", "resolve_task", "task_file_of",
+           "load_task_file", "TaskFileError", "build_scene", "Scene", "Task", "Camera", "Obstacle", "DemoSpec",
+           "RobotPlacement", "with_demo_endpoints", "demo_path", "demo_truth_path"]
 
 
-def demo_truth_path(task_name: str) -> Path:
-    t = get_task(task_name)
-    return _HERE / t.demo_task / "demo_truth.json"
+def _task(t) -> Task:
+    return t if isinstance(t, Task) else resolve_task(t)
+
+
+def demo_path(task) -> Path:
+    """The demonstration file a task learns from (a transfer variant uses its source task's)."""
+    return _task(task).learn_task.demo.path
+
+
+def demo_truth_path(task) -> Path:
+    """``demo_truth.json`` beside a built-in task's generated demonstration."""
+    return demo_path(task).with_name("demo_truth.json")

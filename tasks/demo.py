@@ -22,15 +22,57 @@ from mocap_io import RigidBodyTrack, Take, TakeMetadata, write_motive
 from mocap_io.transforms import (axis_angle_matrix, make_pose, matrix_to_rotvec, pose_from_pq, pq_from_pose,
                                  rotvec_to_matrix, translation)
 from .catalog import PAPER_TASKS, get_task
-from .task import ObjectKind, Task
+from .objects import CupDims, HubDims, LugNutDims, ShelfDims, WheelDims
+from .task import Task
 
 __all__ = ["DemoConfig", "SyntheticDemo", "synthesize_demo", "write_demo", "min_jerk", "DEMO_SEEDS", "demo_goal", "demo_start",
-           "TIRE_DEMO_CARRY_M"]
+           "TIRE_DEMO_CARRY_M", "PassageExit", "passage_exit", "generator_clearance_m"]
 
 log = logging.getLogger(__name__)
 
 #: the seeds of the committed demonstrations
 DEMO_SEEDS = {"unhang_tire": 101, "hang_tire": 102, "remove_nut": 103, "insert_nut": 104, "retrieve_cup": 105}
+
+
+_HUB, _NUT, _WHEEL, _SHELF, _CUP = HubDims(), LugNutDims(), WheelDims(), ShelfDims(), CupDims()
+
+
+@dataclass(frozen=True)
+class PassageExit:
+    """The generator's ground truth of where the object becomes free: coordinate ``axis`` (0=x, 1=y, 2=z) of
+    the object's origin in the reference frame crosses ``value_m``; ``free_side`` is +1 if free above the
+    value, -1 if below. (The learner finds this from the demonstration; only the generator knows it.)"""
+
+    axis: int
+    value_m: float
+    free_side: int = 1
+
+    def is_free(self, T_ref_obj: np.ndarray) -> np.ndarray:
+        return self.free_side * (np.asarray(T_ref_obj)[..., self.axis, 3] - self.value_m) > 0
+
+
+def passage_exit(task: Task) -> PassageExit:
+    """Where the built-in task's object becomes free, from the dimensions in :mod:`tasks.objects`."""
+    kind = task.moving.name
+    if kind == "lug_nut":
+        return PassageExit(2, _HUB.stud_length + _NUT.height / 2, +1)
+    if kind == "wheel":
+        return PassageExit(2, _HUB.stud_length, +1)
+    if kind == "cup":
+        return PassageExit(0, -_CUP.radius, -1)
+    raise ValueError(f"the demonstration generator knows no passage of a {kind!r}")
+
+
+def generator_clearance_m(task: Task) -> float:
+    """The built-in object's tightest clearance from the dimensions (the cup: 1 mm over the board)."""
+    kind = task.moving.name
+    if kind == "lug_nut":
+        return _NUT.radial_clearance(_HUB)
+    if kind == "wheel":
+        return _WHEEL.radial_clearance(_HUB)
+    if kind == "cup":
+        return min((_SHELF.width - 2 * _CUP.radius) / 2, _SHELF.height - _CUP.height - 0.001, 0.001)
+    raise ValueError(f"the demonstration generator knows no clearance of a {kind!r}")
 
 
 def min_jerk(tau: np.ndarray) -> np.ndarray:
@@ -102,7 +144,7 @@ def demo_start(task: Task) -> np.ndarray:
 
 
 def _script(task: Task) -> list[Move]:
-    z_exit = task.passage.value_m
+    z_exit = passage_exit(task).value_m
     if task.name == "remove_nut":
         return [Move(translation([0, 0, z_exit + 0.006]), (3.0, 4.5), "line", 3, 2.5 * np.pi, True),
                 Move(task.T_ref_goal, (1.6, 2.4), "curve")]
@@ -222,9 +264,9 @@ def _collision_episodes(task, path: np.ndarray, t: np.ndarray, engaged_spans, dp
     for a moment (added to ``dp`` in place). Returns the episodes (for the truth file) and their frames."""
     n = len(path)
     episodes, pushed = [], []
-    axis = task.passage.axis
+    axis = passage_exit(task).axis
     for (a, b) in engaged_spans:
-        inside = [i for i in range(a, b) if not task.passage.is_free(path[i])]
+        inside = [i for i in range(a, b) if not passage_exit(task).is_free(path[i])]
         if (a, b) != engaged_spans[-1] or len(inside) < 10:
             continue
         lo_i, hi_i = int(0.15 * len(inside)), int(0.85 * len(inside))
@@ -234,14 +276,14 @@ def _collision_episodes(task, path: np.ndarray, t: np.ndarray, engaged_spans, dp
             # flat-topped (Tukey) window: pressed against the wall for a moment, not a one-frame spike
             u = np.linspace(-1.0, 1.0, 2 * half + 1)
             win = np.where(np.abs(u) < 0.5, 1.0, 0.5 * (1 + np.cos(np.pi * (np.abs(u) - 0.5) / 0.5)))
-            if task.moving is ObjectKind.CUP:  # pressed into the shelf board
+            if task.moving.name == "cup":  # pressed into the shelf board
                 direction = np.array([0.0, 0.0, -1.0])
                 amp = path[c, 2, 3] + rng.uniform(*cfg.collision_depth_m)
             else:  # pushed sideways against the stud(s)
                 ang = rng.uniform(0, 2 * np.pi)
                 direction = np.zeros(3)
                 direction[(axis + 1) % 3], direction[(axis + 2) % 3] = np.cos(ang), np.sin(ang)
-                amp = task.tightest_clearance_m + rng.uniform(*cfg.collision_depth_m)
+                amp = generator_clearance_m(task) + rng.uniform(*cfg.collision_depth_m)
             lo, hi = max(0, c - half), min(n, c + half + 1)
             dp[lo:hi] += (amp * win[lo - (c - half):hi - (c - half)])[:, None] * direction
             episodes.append({"time_s": float(t[c]), "offset_m": float(amp)})
@@ -252,7 +294,7 @@ def _collision_episodes(task, path: np.ndarray, t: np.ndarray, engaged_spans, dp
 def _wobble(task, path: np.ndarray, t: np.ndarray, dr: np.ndarray, cfg: DemoConfig, rng: np.random.Generator) -> None:
     """A carried object sways slowly about every axis while the hand moves it, growing with the distance
     beyond the passage mouth (none inside the passage or at rest); added to ``dr`` in place."""
-    beyond = task.passage.free_side * (path[:, task.passage.axis, 3] - task.passage.value_m)
+    beyond = passage_exit(task).free_side * (path[:, passage_exit(task).axis, 3] - passage_exit(task).value_m)
     near = np.clip(beyond / cfg.wobble_distance_m, 0.0, 1.0)
     speed = np.r_[0.0, np.linalg.norm(np.diff(path[:, :3, 3], axis=0), axis=1)] * cfg.rate_hz
     w = int(0.5 * cfg.rate_hz)
@@ -344,13 +386,13 @@ def synthesize_demo(task_name: str, seed: int, cfg: DemoConfig = DemoConfig()) -
     T_ref_obj_true[:, :3, 3] = path[:, :3, 3] + dp  # translation offsets in the reference frame
     take, T_lab_refbody, gaps = _mocap_take(task, task_name, T_ref_obj_true, t, pushed, cfg, rng)
     # ---- ground truth
-    free = task.passage.is_free(path)
+    free = passage_exit(task).is_free(path)
     flips = np.flatnonzero(free[1:] != free[:-1])
     if len(flips) != 1:
         raise RuntimeError(f"{task_name}: the noiseless path crosses the passage mouth {len(flips)} times")
     truth = {
         "task": task_name, "seed": int(seed), "rate_hz": cfg.rate_hz, "passage_time_s": float(t[flips[0]] + dt / 2),
-        "passage": {"axis": task.passage.axis, "value_m": task.passage.value_m, "free_side": task.passage.free_side,
+        "passage": {"axis": passage_exit(task).axis, "value_m": passage_exit(task).value_m, "free_side": passage_exit(task).free_side,
                     "crossing": "leaves" if free[-1] else "enters"},
         "moving_body": task.mocap_moving_name, "reference_body": task.mocap_reference_name,
         "T_mocapZup_refbody": T_lab_refbody.tolist(), "T_refbody_ref": task.T_refbody_ref.tolist(),

@@ -10,9 +10,8 @@ from pipeline.bullet import pb
 from mocap_io.transforms import pq_from_pose
 from robots import PR2
 from robots.collision import PyBulletArmChecker
-from .catalog import CUP, HUB, NUT, SHELF, WHEEL
-from .geometry import Body, box, create_body
-from .task import ObjectKind, ReferenceKind, Task
+from .geometry import Body, create_body
+from .task import Task
 
 __all__ = ["Scene", "build_scene", "moving_body_geometry", "reference_body_geometry", "object_radius"]
 
@@ -20,27 +19,17 @@ log = logging.getLogger(__name__)
 
 
 def moving_body_geometry(task: Task) -> Body:
-    if task.moving is ObjectKind.LUG_NUT:
-        return NUT.body()
-    if task.moving is ObjectKind.WHEEL:
-        return WHEEL.body(HUB)
-    if task.moving is ObjectKind.CUP:
-        return CUP.body()
-    raise ValueError(f"task {task.name}: unknown moving object {task.moving!r}")
+    return task.moving
+
+
+def reference_body_geometry(task: Task) -> Body:
+    return task.reference
 
 
 def object_radius(task: Task) -> float:
     """The largest distance of any point of the moving object from its origin (m)."""
-    pts = np.concatenate(moving_body_geometry(task).pieces)
+    pts = np.concatenate(task.moving.pieces)
     return float(np.max(np.linalg.norm(pts, axis=1)))
-
-
-def reference_body_geometry(task: Task) -> Body:
-    if task.reference is ReferenceKind.HUB:
-        return HUB.body(task.reference_height_m)
-    if task.reference is ReferenceKind.SHELF:
-        return SHELF.body(task.reference_height_m)
-    raise ValueError(f"task {task.name}: unknown reference body {task.reference!r}")
 
 
 @dataclass
@@ -137,15 +126,14 @@ def build_scene(task: Task, client: int, with_robot: bool = False, attach: bool 
     floor_vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=[3, 3, 0.005], rgbaColor=[0.82, 0.82, 0.78, 1],
                                      physicsClientId=client)
     floor = pb.createMultiBody(0, -1, floor_vis, basePosition=[0, 0, -0.005], physicsClientId=client)
-    ref = create_body(client, reference_body_geometry(task), task.T_world_refbody)
+    ref = create_body(client, task.reference, task.T_world_refbody)
     obst = []
     for o in task.obstacles:
-        b = Body(o.name, (box([0, 0, 0], o.half_extents_m),), rgba=o.rgba)
-        obst.append(create_body(client, b, o.T_world_box))
-    mg = moving_body_geometry(task)
+        obst.append(create_body(client, o.body, o.T_world_body))
+    mg = task.moving
     mg = Body(mg.name, mg.pieces, mg.rgba, max(mg.mass_kg, 0.01))
-    moving = create_body(client, mg, task.T_world_start)
-    names = {ref: task.reference, moving: task.moving, floor: "floor"}
+    moving = create_body(client, mg, task.T_world_start if task.T_ref_start is not None else task.T_world_ref)
+    names = {ref: task.reference.name, moving: task.moving.name, floor: "floor"}
     names.update({b: o.name for b, o in zip(obst, task.obstacles)})
     scene = Scene(task=task, client=client, reference=ref, moving=moving, obstacles=obst, floor=floor, names=names,
                   penetration_tol_m=penetration_tol_m)

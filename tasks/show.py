@@ -11,13 +11,13 @@ import numpy as np
 
 from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_bytes
-from .catalog import get_task
 from . import demo_truth_path
 from .demo import noiseless_path
 from .geometry import Body, create_body
 from .reach import start_goal_configurations
 from .render import project, render
-from .scene import build_scene, moving_body_geometry
+from .scene import build_scene
+from .task import Task
 
 __all__ = ["task_picture", "save_task_picture"]
 
@@ -64,9 +64,28 @@ def _recolor_robot(scene) -> None:
         pb.changeVisualShape(body, j, rgbaColor=col, physicsClientId=c)
 
 
-def task_picture(task_name: str, rng: np.random.Generator, width: int = 800, height: int = 600) -> np.ndarray:
-    """RGB image (height, 2*width, 3): overview and passage close-up of the task."""
-    task = get_task(task_name)
+def _demo_path(task: Task, T_ref_path, mouth_index):
+    """The demonstrated path in the world and the pose to show in the close-up: the given path (a user's
+    demonstration, aligned), else the generator's noiseless path of a built-in demonstration."""
+    if T_ref_path is not None:
+        path = task.T_world_ref @ np.asarray(T_ref_path, dtype=float)
+        i = len(path) // 2 if mouth_index is None or mouth_index < 0 else int(mouth_index)
+        return path, path[i]
+    tp = demo_truth_path(task)
+    if not tp.exists():
+        return None, task.T_world_start if task.T_ref_start is not None else task.T_world_ref
+    truth = json.loads(tp.read_text())
+    times, T_ref = noiseless_path(truth)
+    path = task.T_world_ref @ T_ref
+    return path, path[int(np.argmin(np.abs(times - truth["passage_time_s"])))]
+
+
+def task_picture(task: Task, rng: np.random.Generator, width: int = 800, height: int = 600, *,
+                 T_ref_path: np.ndarray | None = None, mouth_index: int | None = None,
+                 clearance_m: float | None = None) -> np.ndarray:
+    """RGB image (height, 2*width, 3): overview and passage close-up of the task. ``T_ref_path`` (N, 4, 4)
+    is the demonstrated path in the reference frame to draw (default: a built-in demonstration's noiseless
+    path); the close-up shows the object at ``mouth_index`` of it."""
     client = pb.connect(pb.DIRECT)
     try:
         scene = build_scene(task, client, with_robot=True, for_rendering=True)
@@ -74,19 +93,12 @@ def task_picture(task_name: str, rng: np.random.Generator, width: int = 800, hei
         if sg["start"]:
             scene.checker.set_configuration(sg["start"][0])
         else:
-            log.warning("%s: no collision-free IK solution for the start pose; robot shown beside", task_name)
+            log.warning("%s: no collision-free IK solution for the start pose; robot shown beside", task.name)
         _recolor_robot(scene)
-        g = moving_body_geometry(task)
+        g = task.moving
         ghost = create_body(client, Body(g.name + "_goal", g.pieces, (0.3, 0.85, 0.35, 1.0)), task.T_world_goal,
                             collision=False)
-        path = None
-        T_mouth = task.T_world_start
-        tp = demo_truth_path(task_name)
-        if tp.exists():
-            truth = json.loads(tp.read_text())
-            times, T_ref = noiseless_path(truth)
-            path = task.T_world_ref @ T_ref
-            T_mouth = path[int(np.argmin(np.abs(times - truth["passage_time_s"])))]
+        path, T_mouth = _demo_path(task, T_ref_path, mouth_index)
         views = []
         for cam, axis_len, every, title in ((task.camera, 0.03, 60, "overview: PR2 at the start, goal in green"),
                                              (task.close_camera, 0.012, 25,
@@ -100,18 +112,21 @@ def task_picture(task_name: str, rng: np.random.Generator, width: int = 800, hei
                 _draw_path(img, cam, path, axis_len, every)
             _caption(img, title)
             views.append(img)
+        demo = task.learn_task.demo
         legend = [f"{task.name}" + (f"   (transfer variant of {task.transfer_of})" if task.transfer_of else ""),
                   task.description,
-                  f"orange line: demonstrated path of the object (from {task.demo_task}/demo.csv), axes every "
-                  f"0.5 s; tightest clearance {task.tightest_clearance_m * 1000:.1f} mm"]
+                  f"orange line: demonstrated path of the object (from {demo.path.parent.name}/{demo.path.name}), "
+                  "axes every 0.5 s" + (f"; tightest clearance {clearance_m * 1000:.2f} mm" if clearance_m else "")]
         body = np.concatenate(views, axis=1)
         return np.concatenate([_banner(body.shape[1], legend), body], axis=0)
     finally:
         pb.disconnect(client)
 
 
-def save_task_picture(task_name: str, out: Path, rng: np.random.Generator, width: int = 800, height: int = 600) -> Path:
-    img = task_picture(task_name, rng, width, height)
+def save_task_picture(task: Task, out: Path, rng: np.random.Generator, width: int = 800, height: int = 600,
+                      **kw) -> Path:
+    """:func:`task_picture` as a PNG file."""
+    img = task_picture(task, rng, width, height, **kw)
     ok, buf = cv2.imencode(".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
     if not ok:
         raise RuntimeError("PNG encoding failed")

@@ -1,29 +1,18 @@
-"""A task is data: scene placement, start and goal of the moving object, the grasp, a camera."""
+"""A task is data: the robot's placement, the reference body and the moving object (convex pieces), the
+demonstration to learn from, start and goal, the grasp, a camera. :mod:`tasks.task_file` reads one from a
+``task.toml``; built-in and user tasks are the same thing.
+"""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from enum import StrEnum
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
 from mocap_io.transforms import inv_pose
+from .geometry import Body
 
-__all__ = ["Task", "ObjectKind", "ReferenceKind", "Camera", "BoxObstacle", "PassageExit"]
-
-
-class ObjectKind(StrEnum):
-    """The built-in moving objects (their geometry is in :mod:`tasks.objects`)."""
-
-    LUG_NUT = "lug_nut"
-    WHEEL = "wheel"
-    CUP = "cup"
-
-
-class ReferenceKind(StrEnum):
-    """The built-in reference bodies."""
-
-    HUB = "hub"
-    SHELF = "shelf"
+__all__ = ["Task", "Camera", "Obstacle", "DemoSpec", "RobotPlacement", "with_demo_endpoints"]
 
 
 @dataclass(frozen=True)
@@ -37,62 +26,79 @@ class Camera:
 
 
 @dataclass(frozen=True)
-class BoxObstacle:
-    """An added obstacle (transfer tasks): a box at ``T_world_box`` with half extents in metres."""
+class Obstacle:
+    """A static obstacle besides the reference body: ``body`` placed at ``T_world_body``."""
 
     name: str
-    T_world_box: np.ndarray
-    half_extents_m: tuple
-    rgba: tuple = (0.75, 0.2, 0.2, 1.0)
+    body: Body
+    T_world_body: np.ndarray
 
 
 @dataclass(frozen=True)
-class PassageExit:
-    """Where the object becomes free: coordinate ``axis`` (0=x, 1=y, 2=z) of the object's origin in the
-    reference frame crosses ``value_m``; ``free_side`` is +1 if free above the value, -1 if below."""
+class RobotPlacement:
+    """Which robot does the task and where: its base in the world, and the PR2's torso height."""
 
-    axis: int
-    value_m: float
-    free_side: int = 1
+    name: str
+    T_world_base: np.ndarray
+    torso_height_m: float = 0.2
 
-    def is_free(self, T_ref_obj: np.ndarray) -> np.ndarray:
-        return self.free_side * (np.asarray(T_ref_obj)[..., self.axis, 3] - self.value_m) > 0
+
+@dataclass(frozen=True)
+class DemoSpec:
+    """The demonstration: a mocap file and the names of its rigid bodies. ``T_body_object`` is the moving
+    object's frame in its rigid body's (the pivot offset), ``T_body_reference`` the reference body's frame in
+    its rigid body's; identity when the pivots sit at the bodies' origins. ``hand_body`` names a third
+    tracked body (with the tool frame at ``T_hand_tool`` in it) from which the grasp is measured."""
+
+    path: Path
+    moving_body: str
+    reference_body: str
+    T_body_object: np.ndarray = field(default_factory=lambda: np.eye(4))
+    T_body_reference: np.ndarray = field(default_factory=lambda: np.eye(4))
+    hand_body: str | None = None
+    T_hand_tool: np.ndarray = field(default_factory=lambda: np.eye(4))
 
 
 @dataclass(frozen=True)
 class Task:
-    """Everything a script needs to build and run one task.
+    """Everything a run needs for one task.
 
-    Poses: ``T_world_refbody`` places the reference body (hub or shelf); ``T_refbody_ref`` is the
-    reference frame on it (a stud, a compartment); start/goal are the moving object's poses in the
-    reference frame; ``T_tool_object`` is the grasp (object in the PR2's ``r_gripper_tool_frame``).
+    Poses: ``T_world_refbody`` places the reference body; ``T_refbody_ref`` is the reference frame on it (a
+    stud, a compartment), in which the demonstration, start and goal are expressed; ``T_tool_object`` is the
+    grasp (the object in the robot's tool frame). ``T_ref_start``/``T_ref_goal``/``T_tool_object`` are None
+    until filled from the demonstration (see :func:`with_demo_endpoints`). ``learn_from`` is the task whose
+    demonstration and learned constraints a transfer task uses.
     """
 
     name: str
     description: str
-    demo_task: str  # the paper task whose demonstration this task learns from
-    moving: ObjectKind
-    reference: ReferenceKind
+    robot: RobotPlacement
+    reference: Body
+    moving: Body
     T_world_refbody: np.ndarray
     T_refbody_ref: np.ndarray
-    T_ref_start: np.ndarray
-    T_ref_goal: np.ndarray
-    T_world_base: np.ndarray
-    torso_height_m: float
-    T_tool_object: np.ndarray
+    T_ref_start: np.ndarray | None
+    T_ref_goal: np.ndarray | None
+    T_tool_object: np.ndarray | None
     gripper_opening_m: float
     camera: Camera
     close_camera: Camera
-    passage: PassageExit
-    tightest_clearance_m: float
-    reference_height_m: float  # hub axis / shelf bottom above the floor (for the stand/cabinet)
+    demo: DemoSpec | None
     obstacles: tuple = ()
-    tilt_limit_deg: float | None = None  # hard requirement (the cup stays upright)
+    tilt_limit_deg: float | None = None  # a check of the execution (the cup stays upright)
     release_at_goal: bool = False
-    mocap_moving_name: str = ""
-    mocap_reference_name: str = ""
-    transfer_of: str | None = None
-    extra: dict = field(default_factory=dict)
+    learn_from: Task | None = None
+    source: Path | None = None  # the task file
+    digest: str = ""  # of the task file, its geometry and its demonstration's source task
+    decomposition: tuple = ()  # tasks.meshes.DecompositionReport of each body
+
+    @property
+    def T_world_base(self) -> np.ndarray:
+        return self.robot.T_world_base
+
+    @property
+    def torso_height_m(self) -> float:
+        return self.robot.torso_height_m
 
     @property
     def T_world_ref(self) -> np.ndarray:
@@ -100,16 +106,62 @@ class Task:
 
     @property
     def T_world_start(self) -> np.ndarray:
-        return self.T_world_ref @ self.T_ref_start
+        return self.T_world_ref @ self._need(self.T_ref_start, "start")
 
     @property
     def T_world_goal(self) -> np.ndarray:
-        return self.T_world_ref @ self.T_ref_goal
+        return self.T_world_ref @ self._need(self.T_ref_goal, "goal")
+
+    def _need(self, T, what: str) -> np.ndarray:
+        if T is None:
+            raise ValueError(f"task {self.name}: the {what} pose comes from the demonstration; call "
+                             "with_demo_endpoints first")
+        return T
 
     def tool_pose_for_object(self, T_world_obj: np.ndarray) -> np.ndarray:
         """``T_world_tool`` that holds the object at ``T_world_obj`` (works on (..., 4, 4))."""
-        return T_world_obj @ inv_pose(self.T_tool_object)
+        return T_world_obj @ inv_pose(self._need(self.T_tool_object, "grasp"))
+
+    @property
+    def learn_task(self) -> Task:
+        """The task whose demonstration this one learns from (itself unless it is a transfer task)."""
+        return self.learn_from if self.learn_from is not None else self
+
+    @property
+    def transfer_of(self) -> str | None:
+        return self.learn_from.name if self.learn_from is not None else None
+
+    @property
+    def demo_task(self) -> str:
+        return self.learn_task.name
 
     @property
     def is_paper_task(self) -> bool:
-        return self.transfer_of is None
+        return self.learn_from is None
+
+    @property
+    def mocap_moving_name(self) -> str:
+        return self.learn_task.demo.moving_body
+
+    @property
+    def mocap_reference_name(self) -> str:
+        return self.learn_task.demo.reference_body
+
+    @property
+    def complete(self) -> bool:
+        """Start, goal and grasp are all known."""
+        return all(T is not None for T in (self.T_ref_start, self.T_ref_goal, self.T_tool_object))
+
+
+def with_demo_endpoints(task: Task, T_ref_obj: np.ndarray, T_tool_object: np.ndarray | None = None) -> Task:
+    """``task`` with a missing start and goal taken from the demonstrated path ``T_ref_obj`` (N, 4, 4) (its
+    first and last poses), and a missing grasp from ``T_tool_object`` (measured from the hand body)."""
+    T_ref_obj = np.asarray(T_ref_obj, dtype=float)
+    changes = {}
+    if task.T_ref_start is None:
+        changes["T_ref_start"] = T_ref_obj[0].copy()
+    if task.T_ref_goal is None:
+        changes["T_ref_goal"] = T_ref_obj[-1].copy()
+    if task.T_tool_object is None and T_tool_object is not None:
+        changes["T_tool_object"] = np.asarray(T_tool_object, dtype=float)
+    return replace(task, **changes) if changes else task

@@ -67,7 +67,7 @@ def replay_queries(scene, log: list) -> float:
     return time.perf_counter() - t0
 
 
-def explore_logged(task, T_ref_demo: np.ndarray, indices, pose_tsr: TSR,
+def explore_logged(task, T_ref_demo: np.ndarray, indices, pose_tsr: TSR, clearance_m: float,
                    cfg: ExplorationConfig = ExplorationConfig(), seed: int = 0, repeats: int = 3) -> dict:
     """Explore the demonstrated poses ``indices`` in this process (as :func:`~pipeline.exploration.explore`
     does, same seeds), logging every PyBullet query, then replay the log bare on the same scene; both
@@ -75,7 +75,7 @@ def explore_logged(task, T_ref_demo: np.ndarray, indices, pose_tsr: TSR,
 
     Returns ``{"explore_s", "replay_s", "n_queries", "overhead_ratio"}``: the exploration's own time
     (scene building excluded) against the raw cost of exactly its checks, measured side by side."""
-    sc = exploration_scales(task, cfg)
+    sc = exploration_scales(task, cfg, clearance_m)
     client = pb.connect(pb.DIRECT)
     t_explore, t_replay = [], []
     try:
@@ -122,7 +122,7 @@ def bench_task(name: str, seed: int = 0, workers: int = 2) -> dict:
     raw = _raw_check_cost(task, demo.T_ref_obj)
     # the exploration loop against a bare replay of exactly its PyBullet queries, side by side
     every4 = range(0, len(demo.T_ref_obj), 4)
-    rep = explore_logged(task, demo.T_ref_obj, every4, L.pose_constraint_world, cfg.exploration,
+    rep = explore_logged(task, demo.T_ref_obj, every4, L.pose_constraint_world, L.clearance_m, cfg.exploration,
                          seed=L.meta["seed_exploration"])
     replay_per_query = rep["replay_s"] / rep["n_queries"]
     passage = json.loads(demo_truth_path(name).read_text())["passage_time_s"]

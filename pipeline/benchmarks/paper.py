@@ -25,7 +25,7 @@ import pandas as pd
 from distributed import Client, LocalCluster, as_completed, get_worker
 
 from mocap_io.atomic import atomic_write_bytes
-from tasks import TASK_NAMES, get_task
+from tasks import TASK_NAMES, resolve_task
 from ..cache import VERSION, LearnSettings, learned_for_task
 from ..errors import PipelineError
 from ..sources import git_commit
@@ -102,12 +102,12 @@ def learned_for_tasks(tasks, cfg: BenchmarkConfig, say=lambda s: None) -> dict:
     ``cfg.learned_dir/<paper task>/learned.json``, or the stage cache."""
     out = {}
     for t in tasks:
-        task = get_task(t)
-        paper = task.demo_task if task.transfer_of else t
+        task = resolve_task(t)
+        paper = task.learn_task.name
         if paper in out:
             continue
         f = None if not cfg.learned_dir else Path(cfg.learned_dir) / paper / "learned.json"
-        got = learned_for_task(get_task(paper), f, LearnSettings(seed=cfg.learn_seed))
+        got = learned_for_task(task.learn_task, f, LearnSettings(seed=cfg.learn_seed))
         out[paper] = got.constraints
         say(f"{paper}: {got.how}")
     return out
@@ -176,9 +176,12 @@ def run_benchmark(cfg: BenchmarkConfig, out_dir: Path, scheduler: str | None = N
                   extra: dict | None = None, progress=None, say=lambda s: None) -> pd.DataFrame:
     """Run the trials of ``cfg`` that ``out_dir/trials.parquet`` does not have yet; returns all rows.
     ``progress(done, total, row)`` after each finished trial."""
-    for t in cfg.tasks or ():
-        if t not in TASK_NAMES:
-            raise PipelineError(f"--tasks: unknown task {t!r} (known: {', '.join(TASK_NAMES)})")
+    names = {}
+    for t in cfg.tasks or TASK_NAMES:
+        try:
+            names[t] = resolve_task(t).name
+        except PipelineError as e:
+            raise PipelineError(f"--tasks: {e}") from e
     for m in cfg.methods or ():
         if m not in METHODS:
             raise PipelineError(f"--methods: unknown method {m!r} (known: {', '.join(METHODS)})")
@@ -189,7 +192,7 @@ def run_benchmark(cfg: BenchmarkConfig, out_dir: Path, scheduler: str | None = N
     old = read_trials(out_dir)
     rows = old.to_dict("records") if len(old) else []
     done = {(r["task"], r["method"], int(r["seed"])) for r in rows}
-    todo = [k for k in trial_plan(cfg, extra) if k not in done]
+    todo = [k for k in trial_plan(cfg, extra) if (names.get(k[0], k[0]), k[1], k[2]) not in done]
     say(f"{len(done)} trials already in {out_dir / TRIALS_FILE}; {len(todo)} to run")
     if not todo:
         return pd.DataFrame(rows)
@@ -203,8 +206,7 @@ def run_benchmark(cfg: BenchmarkConfig, out_dir: Path, scheduler: str | None = N
             shipped[paper] = client.scatter(lc, broadcast=True)
         futures = []
         for t, m, s in todo:
-            task = get_task(t)
-            paper = task.demo_task if task.transfer_of else t
+            paper = resolve_task(t).learn_task.name
             futures.append(client.submit(_worker_trial, t, m, s, cfg.timeout_s, shipped[paper], meta, pure=False,
                                          key=f"trial-{t}-{m}-{s}-{time.time_ns()}"))
         try:

@@ -5,7 +5,8 @@ import numpy as np
 
 from pipeline.bullet import pb
 from mocap_io.transforms import axis_angle_matrix, make_pose
-from tasks.catalog import get_task
+from tasks import get_task
+from tasks.demo import generator_clearance_m
 from tasks.scene import Scene, build_scene
 
 __all__ = ["perturbation_collision_rate", "passage_report", "PASSAGE_CHECKS"]
@@ -40,5 +41,5 @@ def passage_report(n: int = 2000, seed: int = 0) -> list[dict]:
         finally:
             pb.disconnect(c)
         out.append({"task": name, "max_translation_m": mt, "max_rotation_deg": float(np.degrees(mr)),
-                    "samples": n, "collision_rate": r, "required": need, "clearance_m": task.tightest_clearance_m})
+                    "samples": n, "collision_rate": r, "required": need, "clearance_m": generator_clearance_m(task)})
     return out

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.bullet import pb
-from tasks import build_scene, get_task
+from tasks import build_scene, resolve_task, with_demo_endpoints
 from ..cache import learned_for_task
 from ..learning import LearnedConstraints
 from ..plan_stage import plan_task
@@ -27,18 +27,20 @@ __all__ = ["trial_row", "check_cost_us", "breakdown", "breakdown_markdown", "mac
 _CACHE: dict = {}  # per worker process: task name -> (client, scene), kept between trials
 
 
-def trial_row(task_name: str, method: str, seed: int, timeout_s: float, learned) -> dict:
-    """One planning trial (:func:`plan_task` on this process's cached scene of the task) as a result row,
-    with the raw cost of one collision check measured on the same problem."""
-    task = get_task(task_name)
-    if task_name not in _CACHE:
+def trial_row(task_spec: str, method: str, seed: int, timeout_s: float, learned) -> dict:
+    """One planning trial (:func:`plan_task` on this process's cached scene of the task: a built-in name or
+    a task file) as a result row, with the raw cost of one collision check measured on the same problem."""
+    task = resolve_task(task_spec)
+    if learned is not None:
+        task = with_demo_endpoints(task, learned.T_ref_obj)
+    if task_spec not in _CACHE:
         c = pb.connect(pb.DIRECT)
-        _CACHE[task_name] = (c, build_scene(task, c, with_robot=True))
-    _, scene = _CACHE[task_name]
+        _CACHE[task_spec] = (c, build_scene(task, c, with_robot=True))
+    _, scene = _CACHE[task_spec]
     tp = plan_task(task, learned, method, replace(CBiRRTConfig(), timeout_s=timeout_s), seed=seed, scene=scene)
     res = tp.result
     c, t = res.stats.get("counts", {}), res.stats.get("times_s", {})
-    return {"task": task_name, "method": method, "seed": seed, "status": res.status, "reason": res.reason,
+    return {"task": task.name, "method": method, "seed": seed, "status": res.status, "reason": res.reason,
             "time_s": round(res.time_s, 3), "n_waypoints": 0 if res.path is None else len(res.path),
             "validation_checks": res.stats.get("validation", {}).get("n_checks", 0),
             "collision_checks": c.get("collision_check", 0), "check_time_s": t.get("collision_check", 0.0),
@@ -57,7 +59,7 @@ def _path_sha(path) -> str:
 
 def learned_in(task, learned_dir: Path) -> LearnedConstraints:
     """``learned_dir/<paper task>/learned.json``: a transfer task uses its paper task's constraints."""
-    return learned_for_task(task, Path(learned_dir) / (task.demo_task if task.transfer_of else task.name)).constraints
+    return learned_for_task(task, Path(learned_dir) / task.learn_task.name).constraints
 
 
 def planned_trajectory(task, learned: LearnedConstraints, seed: int = 0, timeout_s: float = 60.0) -> Trajectory | None:

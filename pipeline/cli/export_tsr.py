@@ -9,7 +9,8 @@ import json
 import sys
 from pathlib import Path
 
-from tasks import TASK_NAMES, get_task
+from tasks import resolve_task
+from ..errors import PipelineError
 from ..learning import load_learned
 from ..tsr_export import ExportFormat, write_export
 
@@ -22,7 +23,8 @@ def _task_name(folder: Path, learned_task: str) -> str:
     rep = folder / "report.json"
     if rep.is_file():
         try:
-            return json.loads(rep.read_text())["task"]
+            d = json.loads(rep.read_text())
+            return d.get("task_file") or d["task"]
         except (ValueError, KeyError, TypeError):
             pass
     return learned_task
@@ -34,8 +36,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("folder", type=Path, metavar="RUN_OR_LEARNED_DIR", help="a folder with learned.json")
     ap.add_argument("--format", choices=[f.value for f in ExportFormat], default=ExportFormat.SSTSR_YAML.value)
     ap.add_argument("--out", type=Path, required=True, metavar="FILE")
-    ap.add_argument("--task", choices=TASK_NAMES, default=None, help="the task whose frames place the TSRs "
-                    "(default: the run's task, or the one the constraints were learned for)")
+    ap.add_argument("--task", default=None, help="the task (a task file or a built-in name) whose frames place "
+                    "the TSRs (default: the run's task, or the one the constraints were learned for)")
     a = ap.parse_args(argv)
     f = a.folder / "learned.json"
     if not f.is_file():
@@ -48,10 +50,13 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     name = a.task or _task_name(a.folder, learned.task)
-    if name not in TASK_NAMES:
-        print(f"error: {f}: unknown task {name!r}; pass --task", file=sys.stderr)
+    try:
+        task = resolve_task(name)
+    except PipelineError as e:
+        print(f"error: {f}: {e}; pass --task", file=sys.stderr)
         return 2
-    out = write_export(a.out, get_task(name), learned, a.format)
+    name = task.name
+    out = write_export(a.out, task, learned, a.format)
     n = sum(g is not None for _, g in learned.guiding_ref)
     print(f"{name}: wrote {out} ({a.format}: the pose constraint and {n} guiding TSRs)")
     return 0

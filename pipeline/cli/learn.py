@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from tasks import TASK_NAMES, demo_truth_path, get_task
+from tasks import TASK_NAMES, demo_truth_path, resolve_task
 from ..demonstration import load_demonstration
 from ..errors import PipelineError
 from ..learning import LearnConfig, learn
@@ -28,7 +28,7 @@ __all__ = ["main"]
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="lfd-learn", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("task", choices=TASK_NAMES, metavar="TASK", help=f"one of: {', '.join(TASK_NAMES)}")
+    ap.add_argument("task", metavar="TASK", help=f"a task file or a built-in task: {', '.join(TASK_NAMES)}")
     ap.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     ap.add_argument("--demo", type=Path, default=None, metavar="FILE.csv", help="a mocap export (default: the task's demo)")
     ap.add_argument("--moving-body", default=None, help="rigid body name of the moving object in --demo")
@@ -40,12 +40,16 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.workers < 1:
         ap.error("--workers must be at least 1")
-    task = get_task(a.task)
+    try:
+        task = resolve_task(a.task)
+    except PipelineError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     # a transfer variant learns from its paper task's demonstration, in that task's scene (Section 5.3); the
     # constraints are in the reference frame and the planner places them through the variant's frame
-    learn_task = get_task(task.demo_task) if (a.demo is None and task.transfer_of) else task
+    learn_task = task.learn_task if a.demo is None else task
     if learn_task is not task:
-        print(f"{a.task} is a transfer variant: learning from {learn_task.name}'s demonstration and scene")
+        print(f"{task.name} is a transfer variant: learning from {learn_task.name}'s demonstration and scene")
     t0 = time.time()
     try:
         demo = load_demonstration(task, a.demo, a.moving_body, a.reference_body)
@@ -64,15 +68,15 @@ def main(argv: list[str] | None = None) -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     L.save(a.out / "learned.json")
     passage = None
-    if a.demo is None and demo_truth_path(learn_task.name).exists():
-        passage = json.loads(demo_truth_path(learn_task.name).read_text())["passage_time_s"]
+    if a.demo is None and demo_truth_path(learn_task).exists():
+        passage = json.loads(demo_truth_path(learn_task).read_text())["passage_time_s"]
     plot_ratio(L, a.out / "ratio.png", passage)
     plot_tsrs(L, a.out / "tsr.png")
     if a.record:
         write_recording(a.out / "run.rrd", learn_task, L)
     segs = ", ".join(f"[{L.times_s[s]:.2f}, {L.times_s[min(e, len(L.times_s) - 1)]:.2f}] s "
                      f"{'free' if tsr is None else 'TSR'}" for (s, e), tsr in L.guiding_ref)
-    print(f"{a.task}: {len(L.segments)} segments: {segs}")
+    print(f"{task.name}: {len(L.segments)} segments: {segs}")
     print("reachable fraction of each guiding TSR (IK with the grasp): " +
           ", ".join("free" if r is None else f"{r:.0%}" for r in L.meta["tsr_reachable_fraction"]))
     print(f"learning {L.timings_s['total']:.1f} s ({', '.join(f'{k} {v:.1f}' for k, v in L.timings_s.items() if k != 'total')}), "

@@ -10,7 +10,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from tasks import TASK_NAMES, get_task
+from tasks import TASK_NAMES, resolve_task, with_demo_endpoints
 from ..cache import LearnSettings, learned_for_task
 from ..errors import PipelineError
 from ..plan_stage import plan_summary, plan_task, write_plan
@@ -23,7 +23,7 @@ __all__ = ["main"]
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="lfd-plan", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("task", choices=TASK_NAMES, metavar="TASK", help=f"one of: {', '.join(TASK_NAMES)}")
+    ap.add_argument("task", metavar="TASK", help=f"a task file or a built-in task: {', '.join(TASK_NAMES)}")
     ap.add_argument("--method", choices=METHODS, default=str(DEFAULT_METHOD), help=f"default {DEFAULT_METHOD}")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--timeout-s", type=float, default=180.0, help="planning time limit (default 180 s)")
@@ -33,16 +33,17 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.timeout_s <= 0:
         ap.error("--timeout-s must be positive")
-    task = get_task(a.task)
     cfg = replace(CBiRRTConfig(), timeout_s=a.timeout_s)
     try:
+        task = resolve_task(a.task)
         got = learned_for_task(task, a.learned, LearnSettings(seed=a.seed))
-        print(f"{a.task}: learned constraints {got.how}", flush=True)
+        task = with_demo_endpoints(task, got.constraints.T_ref_obj)
+        print(f"{task.name}: learned constraints {got.how}", flush=True)
         tp = plan_task(task, got.constraints, a.method, cfg, seed=a.seed)
     except PipelineError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     res = tp.result
     write_plan(a.out, task, tp, a.seed, cfg)
-    print(plan_summary(a.task, res) + f"; wrote {a.out}/plan.json" + (", path.npz" if res.path is not None else ""))
+    print(plan_summary(task.name, res) + f"; wrote {a.out}/plan.json" + (", path.npz" if res.path is not None else ""))
     return 0 if res.status is PlanStatus.SUCCESS else 1  # not_applicable and failure: 1

@@ -14,7 +14,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from mocap_io import MocapFormatError
-from tasks import TASK_NAMES, get_task
+from tasks import TASK_NAMES, get_task, resolve_task
 from ..errors import DemonstrationError, InputError, StageError
 from ..planning.api import DEFAULT_METHOD, METHODS
 from ..retiming import Retimer
@@ -26,7 +26,8 @@ __all__ = ["main", "parser"]
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="lfd-run", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("task", nargs="?", metavar="TASK", help=f"one of: {', '.join(TASK_NAMES)}")
+    ap.add_argument("task", nargs="?", metavar="TASK", help=f"a task file (path/to/task.toml, or its folder) or a "
+                    f"built-in task: {', '.join(TASK_NAMES)}")
     ap.add_argument("--list", action="store_true", help="list the tasks and exit")
     ap.add_argument("--out", type=Path, default=None, metavar="DIR")
     ap.add_argument("--seed", type=int, default=0)
@@ -107,32 +108,34 @@ def main(argv: list[str] | None = None) -> int:
         return _list_tasks()
     if a.task is None:
         ap.error("TASK is required (or --list)")
-    if a.task not in TASK_NAMES:
-        return _bad_input(f"unknown task {a.task!r}; tasks: {', '.join(TASK_NAMES)}")
+    try:
+        task = resolve_task(a.task)
+    except InputError as e:
+        return _bad_input(e)
     if a.demo is not None and not a.demo.exists():
         return _bad_input(f"{a.demo}: no such file")
     if a.timeout_s <= 0:
         ap.error("--timeout-s must be positive")
-    out = a.out or Path("runs") / f"{a.task}-{time.strftime('%Y%m%d-%H%M%S')}"
+    out = a.out or Path("runs") / f"{task.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     cfg = RunConfig(seed=a.seed, method=a.method, retimer=a.retimer, video=not a.no_video,
                     planning_timeout_s=a.timeout_s, fresh=a.fresh, demo=None if a.demo is None else str(a.demo),
                     moving_body=a.moving_body, reference_body=a.reference_body, record=a.record,
                     world_error_mm=a.world_error_mm, world_error_deg=a.world_error_deg)
     prog = _Progress()
     t0 = time.time()
-    print(f"{a.task}: writing into {out}/", flush=True)
+    print(f"{task.name}: writing into {out}/", flush=True)
     try:
-        rep = run_task(a.task, out, cfg, say=prog.say, bar=prog.update)
+        rep = run_task(task, out, cfg, say=prog.say, bar=prog.update)
     except (MocapFormatError, DemonstrationError, InputError) as e:
         return _bad_input(e)
     except StageError as e:
         if isinstance(e.__cause__, (MocapFormatError, DemonstrationError, InputError)):
             return _bad_input(e.__cause__)
-        print(f"{a.task}: {e} (partial results and report.json in {out}/)", file=sys.stderr)
+        print(f"{task.name}: {e} (partial results and report.json in {out}/)", file=sys.stderr)
         return 1
     finally:
         prog.close()
     arts = ", ".join(Path(p).name for p in rep.artefacts.values())
     times = ", ".join(f"{k} {v:.1f} s" for k, v in rep.timings_s.items() if k != "total")
-    print(f"{a.task}: success in {time.time() - t0:.0f} s ({times}); wrote {arts}")
+    print(f"{task.name}: success in {time.time() - t0:.0f} s ({times}); wrote {arts}")
     return 0

@@ -1,25 +1,40 @@
-"""Render a task's scene off-screen: the PR2 holding the object at the start, the goal, the demo path."""
+"""Render a task's scene off-screen: the PR2 holding the object at the start, the goal, the demonstrated
+path on the geometry (a wrong rigid-body pivot shows at once: the path runs beside the passage)."""
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
-
 
 import numpy as np
 
-from tasks import TASK_NAMES
+from tasks import TASK_NAMES, demo_truth_path, resolve_task, with_demo_endpoints
 from tasks.show import save_task_picture
+from ..demonstration import load_demonstration
+from ..errors import PipelineError
+from ..learning import demo_clearance
+
+__all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='lfd-show', description=__doc__)
-    ap.add_argument("task", choices=TASK_NAMES, metavar="TASK", help=f"one of: {', '.join(TASK_NAMES)}")
+    ap.add_argument("task", metavar="TASK", help=f"a task file or a built-in task: {', '.join(TASK_NAMES)}")
     ap.add_argument("--out", type=Path, default=None, help="PNG file to write (default: TASK.png)")
     ap.add_argument("--seed", type=int, default=0, help="seed for the IK of the shown configuration")
     ap.add_argument("--width", type=int, default=800, help="width of each of the two views (pixels)")
     a = ap.parse_args(argv)
-    out = a.out or Path(f"{a.task}.png")
-    save_task_picture(a.task, out, np.random.default_rng(a.seed), a.width, int(a.width * 0.75))
+    try:
+        task = resolve_task(a.task)
+        demo = load_demonstration(task)
+        task = with_demo_endpoints(task, demo.T_ref_obj)
+        est = demo_clearance(task.learn_task if task.learn_from else task, demo.T_ref_obj)
+    except PipelineError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    out = a.out or Path(f"{task.name}.png")
+    own_path = None if demo_truth_path(task).exists() else demo.T_ref_obj
+    save_task_picture(task, out, np.random.default_rng(a.seed), a.width, int(a.width * 0.75), T_ref_path=own_path,
+                      mouth_index=est.at_index, clearance_m=est.clearance_m)
     print(f"wrote {out}")
     return 0
-

@@ -143,8 +143,8 @@ def test_exploration_can_reject_samples_the_pr2_cannot_hold():
             return np.mean(ok), len(S)
 
         base = ExplorationConfig(n_total_max=8, n_feasible_max=8, n_workers=1)
-        f_all, n_all = reachable_fraction(explore(task, edge, pose, base, seed=1))
-        f_rej, n_rej = reachable_fraction(explore(task, edge, pose, replace(base, reject_unreachable=True), seed=1))
+        f_all, n_all = reachable_fraction(explore(task, edge, pose, 0.0009, base, seed=1))
+        f_rej, n_rej = reachable_fraction(explore(task, edge, pose, 0.0009, replace(base, reject_unreachable=True), seed=1))
     finally:
         pb.disconnect(c)
     assert n_all > 0 and f_all < 0.9  # without the option, many samples are beyond the arm
@@ -187,7 +187,7 @@ def test_exploration_replay_logs_every_query():
     poses = load_demonstration(task).T_ref_obj[[0, 100, 199]]
     free = TSR(np.eye(4), np.eye(4), np.array([[-np.inf, np.inf]] * 6))
     cfg = ExplorationConfig(n_total_max=30, n_feasible_max=15, n_workers=1)
-    r = explore_logged(task, poses, range(3), free, cfg, seed=3)
-    ex = explore(task, poses, free, cfg, seed=3)
+    r = explore_logged(task, poses, range(3), free, 0.0009, cfg, seed=3)
+    ex = explore(task, poses, free, 0.0009, cfg, seed=3)
     assert r["n_queries"] == ex.n_checks > 3 * 15
     assert r["replay_s"] > 0 and r["explore_s"] > 0

@@ -8,7 +8,7 @@ import pytest
 import mocap_io
 from mocap_io.transforms import inv_pose
 from tasks import PAPER_TASKS, build_scene, demo_path, demo_truth_path, get_task
-from tasks.demo import DEMO_SEEDS, noiseless_path, synthesize_demo
+from tasks.demo import DEMO_SEEDS, noiseless_path, passage_exit, synthesize_demo
 
 
 @pytest.mark.parametrize("name", PAPER_TASKS)
@@ -85,7 +85,7 @@ def test_demo_looks_like_a_human_hand(name):
     assert speed.max() > 0.05
     # the passage time is where the noiseless path crosses the passage mouth
     task = get_task(name)
-    free = task.passage.is_free(T_path)
+    free = passage_exit(task).is_free(T_path)
     k = int(np.argmin(np.abs(t - truth["passage_time_s"])))
     assert free[max(k - 2, 0)] != free[min(k + 2, len(t) - 1)]
 

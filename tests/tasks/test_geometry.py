@@ -2,9 +2,11 @@ import numpy as np
 import pybullet as pb
 from scipy.spatial import ConvexHull
 
-from tasks.catalog import CUP, HUB, NUT, SHELF, WHEEL
+from tasks.objects import CupDims, HubDims, LugNutDims, ShelfDims, WheelDims
 from tasks.geometry import (create_body, pieces_around_hole, polygon_area, polygon_with_apothem,
                             regular_polygon)
+
+CUP, HUB, NUT, SHELF, WHEEL = CupDims(), HubDims(), LugNutDims(), ShelfDims(), WheelDims()
 
 
 def _is_convex(poly):

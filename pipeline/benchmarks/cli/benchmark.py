@@ -18,8 +18,8 @@ from tqdm import tqdm
 from pipeline.benchmarks.paper import QUICK, QUICK_BASELINES, BenchmarkConfig, run_benchmark
 from pipeline.benchmarks.report import summary_frame, write_reports
 from pipeline.errors import PipelineError
+from tasks import resolve_task
 from pipeline.planning.api import METHODS
-from tasks import TASK_NAMES
 
 
 def _list(s: str, known, what: str, ap) -> tuple | None:
@@ -34,7 +34,7 @@ def _list(s: str, known, what: str, ap) -> tuple | None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--tasks", default="all", help="'all' or comma-separated task names")
+    ap.add_argument("--tasks", default="all", help="'all', or comma-separated built-in task names or task files")
     ap.add_argument("--methods", default="all", help="'all' (the paper's four planners and OMPL) or comma-separated: "
                     + ", ".join(METHODS))
     ap.add_argument("--trials", type=int, default=50, help="seeds per task and method (default 50)")
@@ -51,7 +51,12 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
 
 
-    tasks = _list(a.tasks, TASK_NAMES, "tasks", ap)
+    tasks = None if a.tasks == "all" else tuple(x.strip() for x in a.tasks.split(",") if x.strip())
+    for t in tasks or ():
+        try:
+            resolve_task(t)
+        except PipelineError as e:
+            ap.error(f"--tasks: {e}")
     if a.quick:
         cfg, extra = replace(QUICK, tasks=tasks, seed0=a.seed0), QUICK_BASELINES
     else:

@@ -57,7 +57,7 @@ def test_show_task_renders_a_clear_picture(tmp_path, capsys):
 def test_show_task_rejects_an_unknown_task(tmp_path, capsys):
     code, _, err = call(show_task.main, "fly_to_the_moon", "--out", tmp_path / "x.png", capsys=capsys)
     assert code == 2
-    assert "invalid choice" in err and "hang_tire" in err
+    assert err.count("\n") == 1 and "unknown task 'fly_to_the_moon'" in err and "hang_tire" in err
     assert not (tmp_path / "x.png").exists()
 
 

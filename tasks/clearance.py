@@ -1,0 +1,109 @@
+"""The tightest clearance of a task, measured on the geometry along the demonstrated path.
+
+Edge checks must be dense enough that the held object moves less than half the tightest clearance between
+two checks, and the exploration's line checks use the same resolution; nothing in a task file declares it.
+
+At a demonstrated pose near the scene, the object is slid along each axis of the reference frame and of
+the object, both ways, until it touches (conservative advancement on the distance query). The free span
+along an axis is the sum of the two ways; the clearance at the pose is half the smallest span: for a nut
+on a stud, the radial gap. The task's clearance is the median over the demonstrated poses nearest the
+scene, and never more than the gap left at the task's start and goal (the cup rests 1 mm over the shelf
+board). The median, not the smallest: a person tilts the object in a few frames (the nut's 0.95 mm radial
+gap shrinks to 0.36 mm at the most tilted frame of the remove_nut demonstration), which the planner does not
+have to copy; the planner's own checks still find every contact.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from mocap_io.transforms import pq_from_pose
+from .scene import Scene
+
+__all__ = ["ClearanceEstimate", "tightest_clearance", "pose_gap_m", "MIN_CLEARANCE_M"]
+
+log = logging.getLogger(__name__)
+
+#: the clearance is floored here (a start pose in contact would otherwise ask for infinitely dense checks)
+MIN_CLEARANCE_M = 2.5e-4
+_TOUCH_M = 1e-5
+
+
+@dataclass(frozen=True)
+class ClearanceEstimate:
+    """The tightest clearance (m) and where it was found: the index of the demonstrated pose (or -1 for the
+    start, -2 for the goal) and the free spans there (m)."""
+
+    clearance_m: float
+    at_index: int
+    spans_m: tuple
+    n_probed: int
+
+    def as_dict(self) -> dict:
+        return {"clearance_mm": round(self.clearance_m * 1000, 4), "at_index": self.at_index,
+                "spans_mm": [round(s * 1000, 3) for s in self.spans_m], "n_probed": self.n_probed}
+
+
+def _slide(scene: Scene, T: np.ndarray, u: np.ndarray, cap_m: float) -> float:
+    """How far the object at world pose ``T`` moves along unit ``u`` before it touches the scene (<= cap)."""
+    s = 0.0
+    for _ in range(60):
+        Ts = T.copy()
+        Ts[:3, 3] += s * u
+        p, q = pq_from_pose(Ts)
+        d = scene.object_clearance_pq(p.tolist(), q.tolist(), cap_m - s)
+        if d <= _TOUCH_M:
+            return s
+        s += d
+        if s >= cap_m:
+            return cap_m
+    return s
+
+
+def pose_gap_m(scene: Scene, T_world_obj: np.ndarray, cap_m: float) -> float:
+    """The object's distance to the scene at one world pose (0 when touching), capped."""
+    p, q = pq_from_pose(T_world_obj)
+    return max(0.0, scene.object_clearance_pq(p.tolist(), q.tolist(), cap_m))
+
+
+def _spans(scene: Scene, T: np.ndarray, axes: np.ndarray, cap_m: float) -> np.ndarray:
+    return np.array([_slide(scene, T, u, cap_m) + _slide(scene, T, -u, cap_m) for u in axes])
+
+
+def tightest_clearance(scene: Scene, T_ref_path: np.ndarray, T_ref_ends=(), cap_m: float = 0.02,
+                       n_probe: int = 24) -> ClearanceEstimate:
+    """The tightest clearance along a demonstrated path ``T_ref_path`` (N, 4, 4, reference frame) in
+    ``scene``, and at most the gap at each pose of ``T_ref_ends`` (start and goal).
+
+    The ``n_probe`` free poses nearest the scene are probed and their median taken (poses in contact are skipped: demonstrations
+    graze the walls); ``cap_m`` bounds a span's half (a pose in the open gives ``cap_m``)."""
+    T_world_ref = scene.task.T_world_ref
+    T_path = np.einsum("ij,njk->nik", T_world_ref, np.asarray(T_ref_path, dtype=float))
+    gaps = np.array([pose_gap_m(scene, T, 2 * cap_m) for T in T_path])
+    free = np.flatnonzero(gaps > _TOUCH_M)
+    order = free[np.argsort(gaps[free], kind="stable")][:n_probe]
+    per, spans_at = [], []
+    for i in order:
+        T = T_path[i]
+        axes = np.concatenate([T_world_ref[:3, :3].T, T[:3, :3].T])
+        spans = _spans(scene, T, axes, 2 * cap_m)
+        per.append(min(cap_m, float(spans.min()) / 2))
+        spans_at.append(spans)
+    if per:
+        k = int(np.argsort(per, kind="stable")[len(per) // 2])  # the median pose
+        best = ClearanceEstimate(per[k], int(order[k]), tuple(float(s) for s in spans_at[k]), len(order))
+    else:
+        best = ClearanceEstimate(cap_m, -3, (), 0)
+    for k, T_ref in enumerate(T_ref_ends):
+        g = pose_gap_m(scene, T_world_ref @ T_ref, 2 * cap_m)
+        if g < best.clearance_m:
+            best = ClearanceEstimate(g, -1 - k, (), best.n_probed)
+    if best.clearance_m < MIN_CLEARANCE_M:
+        log.warning("the object is %.2f mm from the scene at the %s; the check resolution is floored at a "
+                    "clearance of %.2f mm", best.clearance_m * 1000,
+                    {-1: "start", -2: "goal"}.get(best.at_index, f"demonstrated pose {best.at_index}"),
+                    MIN_CLEARANCE_M * 1000)
+        best = ClearanceEstimate(MIN_CLEARANCE_M, best.at_index, best.spans_m, best.n_probed)
+    return best

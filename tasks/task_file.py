@@ -1,0 +1,315 @@
+"""Read a task file (``task.toml``, see ``docs/task-file.md``) into a :class:`~tasks.task.Task`.
+
+The eight built-in tasks are task files in ``tasks/<name>/``; a user's task is read by the same code. Every
+error names the file and the key, as ``path/task.toml: [moving] units: missing``.
+"""
+from __future__ import annotations
+
+import hashlib
+import logging
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from mocap_io.transforms import make_pose, quat_to_matrix, rpy_to_matrix
+from pipeline.errors import InputError
+from .geometry import Body, box
+from .meshes import UNITS_M, MeshFileError, load_body
+from .task import Camera, DemoSpec, Obstacle, RobotPlacement, Task
+
+__all__ = ["TaskFileError", "load_task_file", "default_cameras", "ROBOTS"]
+
+log = logging.getLogger(__name__)
+
+#: the robots a task file may name
+ROBOTS = ("pr2",)
+_TOP = {"task", "robot", "reference", "moving", "obstacles", "grasp", "demo", "start", "goal", "camera",
+        "close_camera"}
+
+
+class TaskFileError(InputError):
+    """A task file cannot be used: a missing or unknown key, a wrong type, a missing or empty mesh."""
+
+
+class _Table:
+    """One table of a task file: typed access that names the file and the key in every error, and a
+    check that no unknown key is left."""
+
+    def __init__(self, data, file: Path, name: str):
+        if not isinstance(data, dict):
+            raise TaskFileError(f"{file}: [{name}] must be a table, not {type(data).__name__}")
+        self.data, self.file, self.name, self.used = data, file, name, set()
+
+    def err(self, key: str, msg: str) -> TaskFileError:
+        return TaskFileError(f"{self.file}: [{self.name}] {key}: {msg}")
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def raw(self, key: str):
+        self.used.add(key)
+        return self.data.get(key)
+
+    def get(self, key: str, kind, default=None, required: bool = False):
+        self.used.add(key)
+        if key not in self.data:
+            if required:
+                raise self.err(key, "missing")
+            return default
+        v = self.data[key]
+        if kind is float and isinstance(v, int) and not isinstance(v, bool):
+            v = float(v)
+        if not isinstance(v, kind) or (kind in (int, float) and isinstance(v, bool)):
+            want = getattr(kind, "__name__", str(kind))
+            raise self.err(key, f"must be a {want}, not {type(v).__name__} ({v!r})")
+        return v
+
+    def floats(self, key: str, n: int, default=None, required: bool = False) -> np.ndarray | None:
+        v = self.get(key, list, default, required)
+        if v is None:
+            return None
+        try:
+            a = np.array(v, dtype=float)
+        except (TypeError, ValueError):
+            raise self.err(key, f"must be {n} numbers, not {v!r}") from None
+        if a.shape != (n,) or not np.all(np.isfinite(a)):
+            raise self.err(key, f"must be {n} finite numbers, not {v!r}")
+        return a
+
+    def sub(self, key: str, required: bool = False) -> _Table | None:
+        v = self.get(key, dict, None, required)
+        return None if v is None else _Table(v, self.file, f"{self.name}.{key}")
+
+    def done(self) -> None:
+        extra = sorted(set(self.data) - self.used)
+        if extra:
+            raise self.err(extra[0], f"unknown key (known here: {', '.join(sorted(self.used))})")
+
+
+def _pose(t: _Table | None) -> np.ndarray | None:
+    """A pose table: ``xyz_m`` and at most one of ``rpy_deg``, ``rpy_rad``, ``quat_xyzw``, ``rotation``
+    (3 rows of 3); or ``matrix`` (4 rows of 4)."""
+    if t is None:
+        return None
+    if t.has("matrix"):
+        M = t.get("matrix", list)
+        try:
+            T = np.array(M, dtype=float)
+        except (TypeError, ValueError):
+            raise t.err("matrix", "must be 4 rows of 4 numbers") from None
+        if T.shape != (4, 4):
+            raise t.err("matrix", "must be 4 rows of 4 numbers")
+        R = T[:3, :3]
+        p = T[:3, 3]
+    else:
+        p = t.floats("xyz_m", 3, default=[0.0, 0.0, 0.0])
+        given = [k for k in ("rpy_deg", "rpy_rad", "quat_xyzw", "rotation") if t.has(k)]
+        if len(given) > 1:
+            raise t.err(given[1], f"give one rotation, not both {given[0]} and {given[1]}")
+        if not given:
+            R = np.eye(3)
+        elif given[0] == "rpy_deg":
+            R = rpy_to_matrix(np.radians(t.floats("rpy_deg", 3)))
+        elif given[0] == "rpy_rad":
+            R = rpy_to_matrix(t.floats("rpy_rad", 3))
+        elif given[0] == "quat_xyzw":
+            q = t.floats("quat_xyzw", 4)
+            if not 0.5 < np.linalg.norm(q) < 2.0:
+                raise t.err("quat_xyzw", f"not a unit quaternion (norm {np.linalg.norm(q):.3f})")
+            R = quat_to_matrix(q / np.linalg.norm(q))
+        else:
+            try:
+                R = np.array(t.get("rotation", list), dtype=float)
+            except (TypeError, ValueError):
+                raise t.err("rotation", "must be 3 rows of 3 numbers") from None
+            if R.shape != (3, 3):
+                raise t.err("rotation", "must be 3 rows of 3 numbers")
+    if not (np.allclose(R.T @ R, np.eye(3), atol=1e-6) and np.linalg.det(R) > 0):
+        raise t.err("rotation" if not t.has("matrix") else "matrix", "is not a rotation (R^T R != I or det < 0)")
+    t.done()
+    return make_pose(R, p)
+
+
+def _sub_pose(t: _Table, key: str, required: bool = False) -> np.ndarray | None:
+    return _pose(t.sub(key, required))
+
+
+def _geometry(t: _Table, file: Path, default_name: str, mass: bool) -> tuple[Body, object]:
+    """A body from ``geometry`` (a mesh or URDF path, relative to the task file) and ``units``."""
+    name = t.get("name", str, default_name)
+    geom = t.get("geometry", str, required=True)
+    units = t.get("units", str)
+    if units is None:
+        raise t.err("units", f"missing: the units of {geom}'s lengths, one of {', '.join(UNITS_M)}")
+    if units not in UNITS_M:
+        raise t.err("units", f"{units!r} is not one of {', '.join(UNITS_M)}")
+    rgba = t.floats("rgba", 4, default=[0.6, 0.6, 0.65, 1.0])
+    mass_kg = t.get("mass_kg", float, 0.0 if not mass else None, required=mass)
+    if mass and mass_kg <= 0:
+        raise t.err("mass_kg", f"must be positive, not {mass_kg}")
+    max_dev = t.get("max_deviation_m", float, 5e-5)
+    T_geom = _sub_pose(t, "T_body_geometry")
+    path = (file.parent / geom).resolve()
+    try:
+        return load_body(path, name, UNITS_M[units], T_body_geometry=T_geom, rgba=tuple(rgba), mass_kg=mass_kg or 0.0,
+                         max_deviation_m=max_dev, where=f"{file}: [{t.name}] geometry")
+    except MeshFileError as exc:
+        raise TaskFileError(str(exc)) from exc
+
+
+def _obstacle(t: _Table, file: Path, k: int) -> tuple[Obstacle, object]:
+    name = t.get("name", str, f"obstacle_{k}")
+    T = _sub_pose(t, "pose", required=True)
+    if t.has("box_half_extents_m"):
+        if t.has("geometry"):
+            raise t.err("geometry", "give box_half_extents_m or geometry, not both")
+        h = t.floats("box_half_extents_m", 3)
+        if np.any(h <= 0):
+            raise t.err("box_half_extents_m", f"must be positive, not {h.tolist()}")
+        rgba = t.floats("rgba", 4, default=[0.75, 0.2, 0.2, 1.0])
+        t.done()
+        return Obstacle(name, Body(name, (box([0, 0, 0], h),), tuple(rgba)), T), None
+    body, rep = _geometry(t, file, name, mass=False)
+    t.done()
+    return Obstacle(name, body, T), rep
+
+
+def default_cameras(T_world_focus: np.ndarray, T_world_base: np.ndarray, close_offset=(-0.22, -0.30, 0.14),
+                    far_offset=(0.75, -1.65, 0.55)) -> tuple[Camera, Camera]:
+    """An overview from the robot's right-front showing the robot and the scene side by side, and a close-up
+    of the passage mouth at ``T_world_focus``."""
+    f = T_world_focus[:3, 3]
+    shoulder = (T_world_base @ [0.0, -0.19, 0.95, 1.0])[:3]
+    target = (f + shoulder) / 2 + [0.05, 0.0, -0.15]
+    return (Camera(tuple(target + np.array(far_offset)), tuple(target), fov_deg=48.0),
+            Camera(tuple(f + np.array(close_offset)), tuple(f), fov_deg=40.0))
+
+
+def _camera(t: _Table | None) -> Camera | None:
+    if t is None:
+        return None
+    cam = Camera(tuple(t.floats("eye_m", 3, required=True)), tuple(t.floats("target_m", 3, required=True)),
+                 tuple(t.floats("up", 3, default=[0.0, 0.0, 1.0])), t.get("fov_deg", float, 45.0))
+    t.done()
+    return cam
+
+
+def _digest(file: Path, data: bytes, bodies, learn_from: Task | None) -> str:
+    h = hashlib.sha256(data)
+    for b in bodies:
+        h.update(b.digest().encode())
+    if learn_from is not None:
+        h.update(learn_from.digest.encode())
+    return h.hexdigest()[:16]
+
+
+def _demo(t: _Table | None, file: Path, stack: tuple) -> tuple[DemoSpec | None, Task | None]:
+    """``[demo]``: a mocap file and its body names, or ``task`` (a transfer task learns from another task
+    file's demonstration)."""
+    if t is None:
+        return None, None
+    if t.has("task"):
+        other = (file.parent / t.get("task", str)).resolve()
+        if other.is_dir():
+            other = other / "task.toml"
+        for k in ("file", "moving_body", "reference_body"):
+            if t.has(k):
+                raise t.err(k, "a transfer task ([demo] task) takes its demonstration from that task's file")
+        t.done()
+        if other in stack:
+            raise t.err("task", f"{other} refers back to {file}")
+        return None, load_task_file(other, _stack=stack)
+    path = (file.parent / t.get("file", str, required=True)).resolve()
+    if not path.is_file():
+        raise t.err("file", f"demonstration {path} does not exist")
+    spec = DemoSpec(path=path, moving_body=t.get("moving_body", str, required=True),
+                    reference_body=t.get("reference_body", str, required=True),
+                    T_body_object=_sub_pose(t, "T_body_object") if t.has("T_body_object") else np.eye(4),
+                    T_body_reference=_sub_pose(t, "T_body_reference") if t.has("T_body_reference") else np.eye(4),
+                    hand_body=t.get("hand_body", str),
+                    T_hand_tool=_sub_pose(t, "T_hand_tool") if t.has("T_hand_tool") else np.eye(4))
+    t.done()
+    return spec, None
+
+
+def _grasp(t: _Table, demo: DemoSpec | None) -> tuple[np.ndarray | None, float]:
+    opening = t.get("opening_m", float, required=True)
+    if not 0.0 <= opening <= 0.2:
+        raise t.err("opening_m", f"{opening} m is outside 0..0.2 m")
+    T = _sub_pose(t, "T_tool_object")
+    t.done()
+    if T is None and (demo is None or demo.hand_body is None):
+        raise t.err("T_tool_object", "missing: give the grasp, or name a tracked hand body in [demo] hand_body")
+    return T, opening
+
+
+def _robot(t: _Table) -> RobotPlacement:
+    name = t.get("name", str, "pr2")
+    if name not in ROBOTS:
+        raise t.err("name", f"unknown robot {name!r}; robots: {', '.join(ROBOTS)}")
+    T = _sub_pose(t, "base") if t.has("base") else np.eye(4)
+    torso = t.get("torso_height_m", float, 0.2)
+    if not 0.0 <= torso <= 0.31:
+        raise t.err("torso_height_m", f"{torso} m is outside the PR2's 0..0.31 m")
+    t.done()
+    return RobotPlacement(name, T, torso)
+
+
+def _read(file: Path) -> tuple[dict, bytes]:
+    if not file.is_file():
+        raise TaskFileError(f"{file}: no such task file")
+    data = file.read_bytes()
+    try:
+        return tomllib.loads(data.decode("utf-8")), data
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise TaskFileError(f"{file}: not valid TOML: {exc}") from None
+
+
+def load_task_file(path: Path | str, _stack: tuple = ()) -> Task:
+    """The task of a task file. Raises :class:`TaskFileError` (an ``InputError``) naming the file and key."""
+    file = Path(path).resolve()
+    doc, data = _read(file)
+    unknown = sorted(set(doc) - _TOP)
+    if unknown:
+        raise TaskFileError(f"{file}: [{unknown[0]}]: unknown table (tables: {', '.join(sorted(_TOP))})")
+    root = _Table(doc, file, "")
+    task_t = root.sub("task", required=True)
+    name = task_t.get("name", str, file.parent.name)
+    description = task_t.get("description", str, "")
+    release = task_t.get("release_at_goal", bool, False)
+    tilt = task_t.get("tilt_limit_deg", float)
+    task_t.done()
+    robot = _robot(root.sub("robot") or _Table({}, file, "robot"))
+    ref_t = root.sub("reference", required=True)
+    T_world_refbody = _sub_pose(ref_t, "pose", required=True)
+    T_refbody_ref = _sub_pose(ref_t, "frame") if ref_t.has("frame") else np.eye(4)
+    reference, rep_ref = _geometry(ref_t, file, "reference", mass=False)
+    ref_t.done()
+    mov_t = root.sub("moving", required=True)
+    moving, rep_mov = _geometry(mov_t, file, "object", mass=True)
+    mov_t.done()
+    obstacles, reps = [], [rep_ref, rep_mov]
+    for k, o in enumerate(root.get("obstacles", list, [])):
+        ob, rep = _obstacle(_Table(o, file, f"obstacles.{k}"), file, k)
+        obstacles.append(ob)
+        reps.append(rep)
+    demo, learn_from = _demo(root.sub("demo", required=True), file, _stack + (file,))
+    T_tool_object, opening = _grasp(root.sub("grasp", required=True), demo)
+    start, goal = _pose(root.sub("start")), _pose(root.sub("goal"))
+    if learn_from is not None:
+        for what, T in (("start", start), ("goal", goal)):
+            if T is None:
+                raise TaskFileError(f"{file}: [{what}]: missing: a transfer task ([demo] task) gives its own {what}")
+    focus = T_world_refbody @ T_refbody_ref @ (start if start is not None else np.eye(4))
+    far, close = default_cameras(focus, robot.T_world_base)
+    camera = _camera(root.sub("camera")) or far
+    close_camera = _camera(root.sub("close_camera")) or close
+    root.used |= _TOP
+    bodies = [reference, moving] + [o.body for o in obstacles]
+    return Task(name=name, description=description, robot=robot, reference=reference, moving=moving,
+                T_world_refbody=T_world_refbody, T_refbody_ref=T_refbody_ref, T_ref_start=start, T_ref_goal=goal,
+                T_tool_object=T_tool_object, gripper_opening_m=opening, camera=camera, close_camera=close_camera,
+                demo=demo, obstacles=tuple(obstacles), tilt_limit_deg=tilt, release_at_goal=release,
+                learn_from=learn_from, source=file, digest=_digest(file, data, bodies, learn_from),
+                decomposition=tuple(r for r in reps if r is not None))
