@@ -42,7 +42,8 @@ class _Table:
         self.data, self.file, self.name, self.used = data, file, name, set()
 
     def err(self, key: str, msg: str) -> TaskFileError:
-        return TaskFileError(f"{self.file}: [{self.name}] {key}: {msg}")
+        where = f"[{self.name}] " if self.name else ""
+        return TaskFileError(f"{self.file}: {where}{key}: {msg}")
 
     def has(self, key: str) -> bool:
         return key in self.data
@@ -79,7 +80,7 @@ class _Table:
 
     def sub(self, key: str, required: bool = False) -> _Table | None:
         v = self.get(key, dict, None, required)
-        return None if v is None else _Table(v, self.file, f"{self.name}.{key}")
+        return None if v is None else _Table(v, self.file, f"{self.name}.{key}" if self.name else key)
 
     def done(self) -> None:
         extra = sorted(set(self.data) - self.used)
