@@ -10,6 +10,7 @@ compartment); idle start and end trimmed; resampled (SLERP) to a fixed number of
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,11 +23,11 @@ from scipy.spatial.transform import Rotation, Slerp
 import mocap_io
 from mocap_io import Take
 from mocap_io.take import RigidBodyTrack
-from mocap_io.transforms import inv_pose, make_pose, quat_continuous
+from mocap_io.transforms import inv_pose, make_pose, pose_from_pq, quat_continuous
 from .errors import DemonstrationError
 
 __all__ = ["FilterConfig", "AlignConfig", "Demonstration", "filter_track", "align", "load_demonstration",
-           "static_pose"]
+           "static_pose", "measure_grasp", "tracking_quality", "gaps"]
 
 log = logging.getLogger(__name__)
 
@@ -39,10 +40,18 @@ class FilterConfig:
     rot_meas_std_rad: float = np.radians(0.25)
     pos_accel_std_m_s2: float = 3.0  # white-acceleration process noise
     rot_accel_std_rad_s2: float = 30.0
-    outlier_window: int = 9
+    outlier_window_s: float = 0.075  # the rolling median's window
     outlier_pos_m: float = 0.006  # deviation from the rolling median that marks a spike
     outlier_rot_rad: float = np.radians(6.0)
-    chart_frames: int = 61  # orientation chart window
+    chart_s: float = 0.5  # orientation chart window
+    bridge_gap_s: float = 0.1  # gaps longer than this are bridged: straight line and slerp between their ends
+    warn_tracked_share: float = 0.7  # below this tracked share of the demonstration, a warning
+    warn_gap_s: float = 0.3  # a gap longer than this in the demonstration, a warning
+
+    def frames(self, seconds: float, dt: float, odd: bool = True) -> int:
+        """``seconds`` as a number of frames at frame period ``dt`` (odd, for centred windows)."""
+        n = max(1, int(round(seconds / dt)))
+        return n + 1 - n % 2 if odd else n
 
 
 @dataclass(frozen=True)
@@ -70,6 +79,9 @@ class Demonstration:
     T_mocap_ref: np.ndarray
     full_times_s: np.ndarray  # the filtered, untrimmed timeline (for plots)
     full_T_ref_obj: np.ndarray
+    tracked_share: float = 1.0  # of the moving body's frames in the demonstration
+    longest_gap_s: float = 0.0
+    T_tool_object: np.ndarray | None = None  # the grasp, when measured from a tracked hand body
 
     def __len__(self) -> int:
         return len(self.times_s)
@@ -119,13 +131,14 @@ def filter_track(track: RigidBodyTrack, cfg: FilterConfig = FilterConfig()) -> t
     v = v[a:b]
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     # outliers: position spikes, then orientation spikes (via rotation vectors relative to the first frame)
-    v &= ~_spikes(P, v, cfg.outlier_window, cfg.outlier_pos_m)
+    w_out = cfg.frames(cfg.outlier_window_s, dt)
+    v &= ~_spikes(P, v, w_out, cfg.outlier_pos_m)
     R = np.full((len(t), 3, 3), np.nan)
     R[v] = Rotation.from_quat(Q[v]).as_matrix()
     R0 = R[np.flatnonzero(v)[0]]
     rel = np.full((len(t), 3), np.nan)
     rel[v] = Rotation.from_matrix(np.einsum("ji,njk->nik", R0, R[v])).as_rotvec()
-    v &= ~_spikes(np.nan_to_num(rel), v, cfg.outlier_window, cfg.outlier_rot_rad)
+    v &= ~_spikes(np.nan_to_num(rel), v, w_out, cfg.outlier_rot_rad)
     n_rej = int(track.valid[a:b].sum() - v.sum())
     if n_rej:
         log.info("%s: rejected %d outlier frames", track.name, n_rej)
@@ -134,7 +147,7 @@ def filter_track(track: RigidBodyTrack, cfg: FilterConfig = FilterConfig()) -> t
     Ps = np.stack([_rts_1d(Pm[:, k], dt, cfg.pos_meas_std_m, cfg.pos_accel_std_m_s2) for k in range(3)], axis=1)
     # orientations: overlapping charts centred on measured orientations
     n = len(t)
-    W = max(5, cfg.chart_frames)
+    W = max(5, cfg.frames(cfg.chart_s, dt))
     centers = list(range(0, n, W // 2)) + [n - 1]
     Rs = np.empty((n, 3, 3))
     vidx = np.flatnonzero(v)
@@ -148,18 +161,40 @@ def filter_track(track: RigidBodyTrack, cfg: FilterConfig = FilterConfig()) -> t
         cv = vidx[np.argmin(np.abs(vidx - c))]
         Rc = R[cv]
         seg_valid = v[lo:hi]
-        if seg_valid.sum() < 2:
-            near = vidx[np.argmin(np.abs(vidx[:, None] - members[None, :]), axis=0)]
-            Rs[members] = R[near]
+        if seg_valid.sum() < 2:  # inside a long gap: bridged below
+            Rs[members] = R[vidx[np.argmin(np.abs(vidx[:, None] - members[None, :]), axis=0)]]
             continue
         phi = np.full((hi - lo, 3), np.nan)
         phi[seg_valid] = Rotation.from_matrix(np.einsum("ji,njk->nik", Rc, R[lo:hi][seg_valid])).as_rotvec()
         sm = np.stack([_rts_1d(phi[:, k], dt, cfg.rot_meas_std_rad, cfg.rot_accel_std_rad_s2) for k in range(3)], axis=1)
         Rs[members] = Rc @ Rotation.from_rotvec(sm[members - lo]).as_matrix()
+    _bridge_gaps(t, v, Ps, Rs, cfg.frames(cfg.bridge_gap_s, dt, odd=False))
     T = np.repeat(np.eye(4)[None], n, axis=0)
     T[:, :3, :3] = Rs
     T[:, :3, 3] = Ps
     return t, T
+
+
+def gaps(valid: np.ndarray) -> list[tuple[int, int]]:
+    """``(first, end)`` frame indices of each run of untracked frames between tracked ones."""
+    v = np.asarray(valid, dtype=bool)
+    d = np.diff(np.r_[0, (~v).astype(int), 0])
+    starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+    return [(int(a), int(b)) for a, b in zip(starts, ends) if a > 0 and b < len(v)]
+
+
+def _bridge_gaps(t: np.ndarray, v: np.ndarray, P: np.ndarray, R: np.ndarray, min_frames: int) -> None:
+    """Over each gap of at least ``min_frames``, positions on the straight line and orientations on the
+    SO(3) geodesic (slerp) between the smoothed poses at the gap's ends (in place): a smoother left alone
+    in a long gap extrapolates the hand's last velocity sideways, and an orientation chart with no
+    measurement in it holds the last orientation and then jumps."""
+    for a, b in gaps(v):
+        if b - a < min_frames:
+            continue
+        i0, i1 = a - 1, b
+        u = (t[a:b] - t[i0]) / (t[i1] - t[i0])
+        P[a:b] = P[i0] + u[:, None] * (P[i1] - P[i0])
+        R[a:b] = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([R[i0], R[i1]])))(u).as_matrix()
 
 
 def static_pose(track: RigidBodyTrack) -> np.ndarray:
@@ -201,6 +236,10 @@ def align(take: Take, moving_body: str, reference_body: str, T_refbody_ref: np.n
             raise DemonstrationError(f"{src}: no rigid body named {name!r} (the {role} body); bodies in the file: "
                                      f"{', '.join(take.body_names) or 'none'}")
     mov, ref = take.body(moving_body), take.body(reference_body)
+    for name, tr, role in ((moving_body, mov, "moving"), (reference_body, ref, "reference")):
+        if not tr.valid.any():
+            raise DemonstrationError(f"{src}: the {role} body {name!r} is in the file but never tracked (0 of "
+                                     f"{len(tr.valid)} frames)")
     if mov.valid.sum() < acfg.min_frames:
         raise DemonstrationError(f"{src}: {moving_body!r} is tracked in {int(mov.valid.sum())} frames; "
                                  f"at least {acfg.min_frames} are needed")
@@ -235,8 +274,27 @@ def align(take: Take, moving_body: str, reference_body: str, T_refbody_ref: np.n
         raise DemonstrationError(f"{src}: the demonstration moves for {t1 - t0:.2f} s; at least "
                                  f"{acfg.min_duration_s} s are needed")
     tn = np.linspace(t0, t1, acfg.n_poses)
+    share, longest = tracking_quality(mov, t0, t1)
+    if share < fcfg.warn_tracked_share or longest > fcfg.warn_gap_s:
+        log.warning("%s: %r is tracked in %.0f %% of the demonstration's frames, its longest gap %.2f s: "
+                    "poses in the gaps are interpolated; a cleaner take gives tighter constraints", src,
+                    moving_body, 100 * share, longest)
     return Demonstration(times_s=tn, T_ref_obj=_resample(t, T_ref, tn), source=str(src), moving_body=moving_body,
-                         reference_body=reference_body, T_mocap_ref=T_mocap_ref, full_times_s=t, full_T_ref_obj=T_ref)
+                         reference_body=reference_body, T_mocap_ref=T_mocap_ref, full_times_s=t, full_T_ref_obj=T_ref,
+                         tracked_share=round(share, 4), longest_gap_s=round(longest, 4))
+
+
+def tracking_quality(track: RigidBodyTrack, t0: float, t1: float) -> tuple[float, float]:
+    """The tracked share of ``track``'s frames between times t0 and t1, and its longest gap there (s)."""
+    inside = (track.times_s >= t0) & (track.times_s <= t1)
+    v = track.valid[inside]
+    if not len(v):
+        return 0.0, float(t1 - t0)
+    ts = track.times_s[inside]
+    longest = 0.0
+    for a, b in gaps(v):
+        longest = max(longest, float(ts[min(b, len(ts) - 1)] - ts[a - 1]))
+    return float(v.mean()), longest
 
 
 def load_demonstration(task, path: Path | str | None = None, moving_body: str | None = None,
@@ -253,5 +311,35 @@ def load_demonstration(task, path: Path | str | None = None, moving_body: str | 
     spec = task.learn_task.demo
     p = Path(path) if path is not None else spec.path
     take = mocap_io.read(p, **read_kwargs)
-    return align(take, moving_body or spec.moving_body, reference_body or spec.reference_body, rec.T_refbody_ref,
-                 fcfg, acfg, T_body_object=spec.T_body_object, T_body_reference=spec.T_body_reference)
+    mov = moving_body or spec.moving_body
+    demo = align(take, mov, reference_body or spec.reference_body, rec.T_refbody_ref, fcfg, acfg,
+                 T_body_object=spec.T_body_object, T_body_reference=spec.T_body_reference)
+    if spec.hand_body is None or task.T_tool_object is not None:
+        return demo
+    T = measure_grasp(take, mov, spec.hand_body, spec.T_body_object, spec.T_hand_tool,
+                      demo.times_s[0], demo.times_s[-1])
+    return dataclasses.replace(demo, T_tool_object=T)
+
+
+def measure_grasp(take: Take, moving_body: str, hand_body: str, T_body_object: np.ndarray,
+                  T_hand_tool: np.ndarray, t0: float, t1: float) -> np.ndarray:
+    """The grasp ``T_tool_object`` from a tracked hand: the mean, over the frames between t0 and t1 where
+    both bodies are tracked, of the object's pose in the tool frame (``T_hand_tool`` in the hand body)."""
+    src = take.metadata.source_path
+    if hand_body not in take.bodies:
+        raise DemonstrationError(f"{src}: no rigid body named {hand_body!r} (the hand body); bodies in the file: "
+                                 f"{', '.join(take.body_names)}")
+    hand, mov = take.body(hand_body), take.body(moving_body)
+    n = min(len(hand.times_s), len(mov.times_s))
+    both = hand.valid[:n] & mov.valid[:n] & (mov.times_s[:n] >= t0) & (mov.times_s[:n] <= t1)
+    if both.sum() < 10:
+        raise DemonstrationError(f"{src}: the hand body {hand_body!r} and {moving_body!r} are tracked together "
+                                 f"in {int(both.sum())} frames of the demonstration; at least 10 are needed")
+    Th = np.array([pose_from_pq(p, q) for p, q in zip(hand.positions_m[:n][both], hand.quaternions_xyzw[:n][both])])
+    To = np.array([pose_from_pq(p, q) for p, q in zip(mov.positions_m[:n][both], mov.quaternions_xyzw[:n][both])])
+    rel = np.einsum("nij,njk->nik", np.linalg.inv(Th @ np.asarray(T_hand_tool)), To @ np.asarray(T_body_object))
+    spread = np.linalg.norm(rel[:, :3, 3] - np.median(rel[:, :3, 3], axis=0), axis=1)
+    if np.median(spread) > 0.005:
+        log.warning("%s: the object moves in the hand by %.1f mm (median): the grasp is its mean pose", src,
+                    1000 * float(np.median(spread)))
+    return make_pose(Rotation.from_matrix(rel[:, :3, :3]).mean().as_matrix(), np.median(rel[:, :3, 3], axis=0))

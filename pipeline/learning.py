@@ -115,6 +115,7 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
     t0 = time.perf_counter()
     seg = segment(ex.ratios, cfg.tv_lambda, cfg.k_max, cfg.rel_improvement)
     timings["segmentation"] = time.perf_counter() - t0
+    _require_passage(task, ex.ratios, seg.segments, 1.0 - cfg.guiding.epsilon)
     t0 = time.perf_counter()
     guiding = []
     for (s, e) in seg.segments:
@@ -143,6 +144,19 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
                               smoothed=seg.smoothed, staircase=seg.staircase, guiding_ref=tuple(guiding),
                               times_s=demo.times_s, timings_s=timings, T_ref_obj=demo.T_ref_obj, meta=meta,
                               clearance_m=clear.clearance_m)
+
+
+def _require_passage(task, ratios: np.ndarray, segments, free_level: float) -> None:
+    """A demonstration that never takes the object through a narrow place has nothing to guide: stop now,
+    with the ratios, instead of planning without guidance to the time limit."""
+    if any(float(np.mean(ratios[s:e])) <= free_level for s, e in segments):
+        return
+    raise LearningError(
+        f"{task.name}: no narrow passage in the demonstration: the feasible-sample ratio of every segment is "
+        f"above {free_level:.2f} (ratios {float(ratios.min()):.2f}-{float(ratios.max()):.2f} over "
+        f"{len(ratios)} poses; a passage shows as ratios well below 1). Check that the demonstration goes "
+        "through the passage, and the reference body's pose and the pivots (show_task.py draws the path on the "
+        "geometry)")
 
 
 def learned_clearance_m(task, learned: LearnedConstraints) -> float:

@@ -246,7 +246,7 @@ def run_task(task_spec: str | Path | Task, out_dir: Path, cfg: RunConfig = RunCo
         demo, demo_file = _demonstration(task, cfg, clock, say)
         clock.start(Stage.LEARN)
         learned = _learn(task, demo, demo_file, cfg, out, rep, clock, say, bar)
-        task = with_demo_endpoints(task, learned.T_ref_obj)
+        task = with_demo_endpoints(task, learned.T_ref_obj, demo.T_tool_object)
         clock.start(Stage.PLAN)
         traj, planned_T = _plan_and_retime(task, learned, cfg, out, rep, clock, say)
         clock.start(Stage.EXECUTE)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from tasks import TASK_NAMES, resolve_task, with_demo_endpoints
 from ..cache import LearnSettings, learned_for_task
+from ..demonstration import load_demonstration
 from ..errors import PipelineError
 from ..plan_stage import plan_summary, plan_task, write_plan
 from ..planning import CBiRRTConfig, PlanStatus
@@ -37,7 +38,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         task = resolve_task(a.task)
         got = learned_for_task(task, a.learned, LearnSettings(seed=a.seed))
-        task = with_demo_endpoints(task, got.constraints.T_ref_obj)
+        grasp = load_demonstration(task).T_tool_object if task.T_tool_object is None else None
+        task = with_demo_endpoints(task, got.constraints.T_ref_obj, grasp)
         print(f"{task.name}: learned constraints {got.how}", flush=True)
         tp = plan_task(task, got.constraints, a.method, cfg, seed=a.seed)
     except PipelineError as e:

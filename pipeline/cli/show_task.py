@@ -27,7 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         task = resolve_task(a.task)
         demo = load_demonstration(task)
-        task = with_demo_endpoints(task, demo.T_ref_obj)
+        task = with_demo_endpoints(task, demo.T_ref_obj, demo.T_tool_object)
         est = demo_clearance(task.learn_task if task.learn_from else task, demo.T_ref_obj)
     except PipelineError as e:
         print(f"error: {e}", file=sys.stderr)
