@@ -270,7 +270,7 @@ RING_TOML = """# A disc with a 15 mm bore slid off a 12 mm rod that bends 50 deg
 
 [task]
 name = "ring_off_rod"
-description = "Slide a washer along a rod that bends 50 degrees sideways and off its tip (1.5 mm radial)."
+description = "Slide a disc with a 15 mm bore along a rod that bends 50 degrees sideways and off its tip (1.5 mm radial)."
 
 [robot]
 name = "pr2"

@@ -1,0 +1,230 @@
+"""Start a task of your own from a demonstration and two meshes: writes DIR/task.toml (to read and edit)
+and DIR/task.png (the scene, with the demonstrated path drawn on the geometry: a rigid body whose pivot is
+not at the mesh's origin shows at once as a path beside the passage).
+
+The reference body keeps its orientation in the mocap world (the learned orientation constraint is
+measured against gravity) and is turned about the vertical and placed so that the end of the
+demonstration nearest the reference body is in the PR2's reach, with the free end towards the robot. The
+grasp is a first guess (the gripper pointing at the object's origin from the robot's side) unless
+``--hand-body`` names a tracked hand. Exit code 0 when written, 2 on bad input (nothing written)."""
+from __future__ import annotations
+
+import argparse
+import itertools
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+import mocap_io
+from mocap_io.atomic import atomic_write_text
+from mocap_io.transforms import inv_pose, make_pose, rpy_to_matrix
+from tasks import resolve_task, with_demo_endpoints
+from tasks.meshes import UNITS_M, load_body
+from tasks.show import save_task_picture
+from ..demonstration import align, load_demonstration, static_pose
+from ..errors import PipelineError
+from ..learning import demo_clearance
+
+__all__ = ["main", "guess_units"]
+
+#: where the end of the demonstration nearest the reference body goes in the world (in the PR2's reach)
+TARGET_XYZ_M = np.array([0.66, -0.22, 0.75])
+
+
+def guess_units(path: Path) -> tuple[str, float]:
+    """The units a mesh is most likely in, from its size: mm when its largest extent exceeds 5 units."""
+    m = trimesh.load(str(path), force="mesh")
+    ext = float(np.max(m.extents)) if len(m.vertices) else 0.0
+    return ("mm" if ext > 5.0 else "m"), ext
+
+
+def _units(path: Path, given: str | None, what: str, say) -> str:
+    if given is not None:
+        return given
+    u, ext = guess_units(path)
+    say(f"{what}: units {u!r} assumed from its size ({ext:.4g} units across); pass --{what}-units to change")
+    return u
+
+
+def _fmt(v) -> str:
+    return "[" + ", ".join(f"{round(float(x), 6) + 0.0:.6g}" for x in np.ravel(v)) + "]"
+
+
+def _rows(R) -> str:
+    return "[" + ", ".join(_fmt(r) for r in R) + "]"
+
+
+def _placement(take, a, ref_mesh: Path, ref_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """``T_world_refbody`` and the demonstrated path in the reference frame (N, 4, 4)."""
+    demo = align(take, a.moving_body, a.reference_body)
+    T_ref_path = demo.T_ref_obj
+    R_mocap = static_pose(take.body(a.reference_body))[:3, :3]
+    mesh = trimesh.load(str(ref_mesh), force="mesh")
+    mesh.apply_scale(ref_scale)
+    ends = np.array([T_ref_path[0, :3, 3], T_ref_path[-1, :3, 3]])
+    d = np.abs(trimesh.proximity.signed_distance(mesh, ends)) if len(mesh.faces) else np.zeros(2)
+    inner, free = (0, 1) if d[0] <= d[1] else (1, 0)
+    out = R_mocap @ (ends[free] - ends[inner])  # from the passage towards the free end, in the Z-up world
+    yaw = np.arctan2(-out[1], -out[0]) if np.hypot(out[0], out[1]) > 1e-6 else 0.0
+    Rz = rpy_to_matrix(np.array([0.0, 0.0, -yaw]))
+    R = Rz @ R_mocap  # the free end now lies towards -x, the robot
+    p = TARGET_XYZ_M - R @ ends[inner]
+    return make_pose(R, p), T_ref_path
+
+
+def _grasp_guess(T_world_ref: np.ndarray, T_ref_path: np.ndarray, moving: trimesh.Trimesh) -> tuple[np.ndarray, float]:
+    """A first grasp: the tool at the object's origin at the start, its axes the object's axes (signed and
+    permuted) nearest to pointing away from the robot (+x) with the tool's z up; the opening from the
+    object's width across the fingers (tool y)."""
+    R_obj = (T_world_ref @ T_ref_path[0])[:3, :3]
+    best, score = np.eye(3), -np.inf
+    for perm in itertools.permutations(range(3)):
+        for signs in itertools.product((1.0, -1.0), repeat=2):
+            x, z = signs[0] * R_obj[:, perm[0]], signs[1] * R_obj[:, perm[2]]
+            sc = x[0] + z[2]
+            if sc > score:
+                best, score = np.column_stack([x, np.cross(z, x), z]), sc
+    T_tool_obj = make_pose(best.T @ R_obj, np.zeros(3))
+    pts = (T_tool_obj[:3, :3] @ np.asarray(moving.vertices).T).T
+    width = float(np.ptp(pts[:, 1])) if len(pts) else 0.02
+    return T_tool_obj, min(0.085, width + 0.004)
+
+
+TEMPLATE = """# {name}: made by scripts/new_task.py from {demo_name}; read docs/task-file.md, then edit.
+# Check task.png first: the orange line is the demonstrated path of the object's origin on the geometry.
+
+[task]
+name = "{name}"
+description = "{name}: my own task (edit this line)"
+# release_at_goal = true       # open the gripper at the goal and let go
+# tilt_limit_deg = 10.0        # fail the execution if the object tilts more than this
+
+[robot]
+name = "pr2"
+torso_height_m = 0.25
+# base = {{ xyz_m = [0, 0, 0], rpy_deg = [0, 0, 0] }}
+
+[reference]
+name = "{ref_name}"
+geometry = "{ref_geom}"
+units = "{ref_units}"
+# where the reference body stands in the world: its mocap orientation (gravity kept), turned about the
+# vertical and moved so the passage is in the PR2's reach; edit freely
+pose = {{ xyz_m = {ref_xyz}, rotation = {ref_rot} }}
+
+[moving]
+name = "{obj_name}"
+geometry = "{obj_geom}"
+units = "{obj_units}"
+mass_kg = {mass:.4g}
+
+# more obstacles, boxes or meshes (a stand under the reference body, a wall):
+# [[obstacles]]
+# name = "stand"
+# box_half_extents_m = [0.05, 0.05, 0.35]
+# pose = {{ xyz_m = [0.7, -0.2, 0.35] }}
+
+[grasp]
+{grasp}
+opening_m = {opening:.4g}
+
+[demo]
+file = "{demo_file}"
+moving_body = "{moving_body}"
+reference_body = "{reference_body}"
+{hand}# if a rigid body's pivot is not at its mesh's origin, give the mesh origin in the rigid body's frame:
+# T_body_object = {{ xyz_m = [0, 0, 0], rpy_deg = [0, 0, 0] }}
+# T_body_reference = {{ xyz_m = [0, 0, 0], rpy_deg = [0, 0, 0] }}
+
+# start and goal default to the demonstration's first and last poses; to give them (reference frame):
+# [start]
+# xyz_m = [0, 0, 0.1]
+# [goal]
+# xyz_m = [0, 0, 0]
+"""
+
+
+def _rel(p: Path, out: Path) -> str:
+    return os.path.relpath(p.resolve(), out.resolve())
+
+
+def _write(a, say) -> Path:
+    for f in (a.demo, a.object_mesh, a.reference_mesh):
+        if not f.is_file():
+            raise PipelineError(f"{f}: no such file")
+    take = mocap_io.read(a.demo)
+    for b, flag in ((a.moving_body, "--moving-body"), (a.reference_body, "--reference-body"),
+                    (a.hand_body, "--hand-body")):
+        if b is not None and b not in take.bodies:
+            raise PipelineError(f"{a.demo}: {flag}: no rigid body named {b!r}; bodies: {', '.join(take.body_names)}")
+    ou = _units(a.object_mesh, a.object_units, "object", say)
+    ru = _units(a.reference_mesh, a.reference_units, "reference", say)
+    obj, rep_o = load_body(a.object_mesh, "object", UNITS_M[ou], where=f"{a.object_mesh}")
+    _, rep_r = load_body(a.reference_mesh, "reference", UNITS_M[ru], where=f"{a.reference_mesh}")
+    for rep in (rep_o, rep_r):
+        say(f"{rep.source}: {rep.method}, {rep.n_pieces} convex pieces, {rep.deviation_m * 1000:.3f} mm from the mesh")
+    T_world_ref, T_ref_path = _placement(take, a, a.reference_mesh, UNITS_M[ru])
+    mov_mesh = trimesh.load(str(a.object_mesh), force="mesh")
+    mov_mesh.apply_scale(UNITS_M[ou])
+    vol = sum(trimesh.convex.convex_hull(p).volume for p in obj.pieces)
+    mass = a.mass_kg if a.mass_kg is not None else max(0.01, 1000.0 * vol)  # water's density as a first guess
+    if a.hand_body:
+        grasp, opening, hand = "# measured from the hand body in the demonstration ([demo] hand_body)", 0.04, \
+            f'hand_body = "{a.hand_body}"\n# T_hand_tool = {{ xyz_m = [0, 0, 0] }}   # the tool frame in the hand body\n'
+    else:
+        T, opening = _grasp_guess(T_world_ref, T_ref_path, mov_mesh)
+        grasp = ("# a first guess: the gripper at the object's origin, pointing away from the robot; edit it\n"
+                 f"T_tool_object = {{ xyz_m = {_fmt(T[:3, 3])}, rotation = {_rows(T[:3, :3])} }}")
+        hand = ""
+    out = a.out
+    out.mkdir(parents=True, exist_ok=True)
+    text = TEMPLATE.format(name=a.name or out.resolve().name, demo_name=a.demo.name, ref_name=a.reference_body,
+                           ref_geom=_rel(a.reference_mesh, out), ref_units=ru, ref_xyz=_fmt(T_world_ref[:3, 3]),
+                           ref_rot=_rows(T_world_ref[:3, :3]), obj_name=a.moving_body, obj_geom=_rel(a.object_mesh, out),
+                           obj_units=ou, mass=mass, grasp=grasp, opening=opening, demo_file=_rel(a.demo, out),
+                           moving_body=a.moving_body, reference_body=a.reference_body, hand=hand)
+    return atomic_write_text(out / "task.toml", text)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="lfd-new-task", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--demo", type=Path, required=True, metavar="TAKE", help="the mocap export (any format mocap_io reads)")
+    ap.add_argument("--moving-body", required=True, help="the rigid body on the moving object")
+    ap.add_argument("--reference-body", required=True, help="the rigid body on the reference object")
+    ap.add_argument("--object-mesh", type=Path, required=True, metavar="F", help="the moving object (STL, OBJ, URDF)")
+    ap.add_argument("--reference-mesh", type=Path, required=True, metavar="F", help="the reference object")
+    ap.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for task.toml and task.png")
+    ap.add_argument("--object-units", choices=list(UNITS_M), default=None, help="default: guessed from the size")
+    ap.add_argument("--reference-units", choices=list(UNITS_M), default=None, help="default: guessed from the size")
+    ap.add_argument("--hand-body", default=None, help="a tracked body on the hand: the grasp is measured from it")
+    ap.add_argument("--mass-kg", type=float, default=None, help="the object's mass (default: its volume in water)")
+    ap.add_argument("--name", default=None, help="the task's name (default: the folder's)")
+    ap.add_argument("--no-picture", action="store_true", help="skip task.png")
+    a = ap.parse_args(argv)
+    if (a.out / "task.toml").exists():
+        print(f"error: {a.out / 'task.toml'} exists; edit it, or give another --out", file=sys.stderr)
+        return 2
+    try:
+        f = _write(a, print)
+    except (PipelineError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(f"wrote {f}")
+    if not a.no_picture:
+        try:
+            task = resolve_task(f)
+            demo = load_demonstration(task)
+            task = with_demo_endpoints(task, demo.T_ref_obj, demo.T_tool_object)
+            est = demo_clearance(task, demo.T_ref_obj)
+            png = save_task_picture(task, a.out / "task.png", np.random.default_rng(0), 640, 480,
+                                    T_ref_path=demo.T_ref_obj, mouth_index=est.at_index, clearance_m=est.clearance_m)
+            print(f"wrote {png} (tightest clearance along the demonstration {est.clearance_m * 1000:.2f} mm)")
+        except PipelineError as e:
+            print(f"{f}: written, but it does not load yet: {e}", file=sys.stderr)
+            return 1
+    print(f"next: look at the picture, edit {f}, then: python scripts/run_task.py {f}")
+    return 0

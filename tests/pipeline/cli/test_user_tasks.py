@@ -1,0 +1,53 @@
+"""A user's own task from files, as the README tells it: new_task.py writes a task file from a take and two
+meshes, and run_task.py takes a task file to the end."""
+import json
+from pathlib import Path
+
+import cv2
+
+from pipeline.cli import new_task, run_task
+from tasks import load_task_file
+from tests.pipeline.cli.test_scripts import call
+
+EXAMPLES = Path(__file__).resolve().parents[3] / "tasks" / "examples"
+PEG = EXAMPLES / "peg_in_hole"
+
+
+def _new_task_args(out, **over):
+    args = {"--demo": PEG / "take_vicon.csv", "--moving-body": "PegRig:peg", "--reference-body": "Fixture:base",
+            "--object-mesh": PEG / "peg.stl", "--reference-mesh": PEG / "fixture.stl", "--out": out}
+    args.update(over)
+    return [x for kv in args.items() for x in kv]
+
+
+def test_new_task_writes_a_task_file_that_loads_and_a_picture(tmp_path, capsys):
+    out = tmp_path / "mine"
+    code, so, err = call(new_task.main, *_new_task_args(out), capsys=capsys)
+    assert code == 0, err
+    assert "units 'mm' assumed" in so and "coacd" in so
+    t = load_task_file(out / "task.toml")
+    assert t.name == "mine" and t.moving.mass_kg > 0 and t.T_tool_object is not None
+    # the reference keeps the mocap's vertical: the hole's axis (ref z) stays horizontal
+    assert abs(t.T_world_refbody[2, 2]) < 1e-3
+    # and the passage faces the robot: the hole's axis out of the face points towards -x
+    assert t.T_world_refbody[0, 2] < -0.8
+    img = cv2.imread(str(out / "task.png"))
+    assert img is not None and img.shape[1] == 1280
+
+
+def test_new_task_bad_body_is_one_line_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "mine"
+    code, _, err = call(new_task.main, *_new_task_args(out, **{"--moving-body": "Peg"}), capsys=capsys)
+    assert code == 2 and err.count("\n") == 1
+    assert "--moving-body: no rigid body named 'Peg'" in err and "PegRig:peg" in err
+    assert not (out / "task.toml").exists()
+
+
+def test_example_task_runs_end_to_end_from_its_task_file(tmp_path, capsys):
+    out = tmp_path / "run"
+    code, so, err = call(run_task.main, PEG / "task.toml", "--out", out, "--no-video", capsys=capsys)
+    assert code == 0, err + so
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["success"] and rep["task"] == "peg_in_hole" and rep["task_file"].endswith("task.toml")
+    m = rep["execution"]["metrics"]
+    assert m["goal_error_mm"] < 2.0 and m["max_penetration_mm"] <= 0.3
