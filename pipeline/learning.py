@@ -118,6 +118,7 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
     _require_passage(task, ex.ratios, seg.segments, 1.0 - cfg.guiding.epsilon)
     t0 = time.perf_counter()
     guiding = []
+    stand_in = {}
     for (s, e) in seg.segments:
         level = float(np.mean(ex.ratios[s:e]))
         if level > 1.0 - cfg.guiding.epsilon:
@@ -126,15 +127,12 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
         core, conn, allS = [], [], []
         for i in range(s, e):
             pe = ex.poses[i]
-            if pe.demo_feasible or not pe.connected.any():
-                core.append(demo.T_ref_obj[i])
-            else:  # the demonstrated pose collides: its nearest feasible connected sample stands in
-                c = pe.samples[pe.connected]
-                j = int(np.argmin(np.linalg.norm(c[:, :3, 3] - demo.T_ref_obj[i][:3, 3], axis=1)))
-                core.append(c[j])
+            stand_in[i] = _stand_in(pe, demo.T_ref_obj[i])
+            core.append(stand_in[i])
             conn.append(pe.samples[pe.connected])
             allS.append(pe.samples)
         guiding.append(((s, e), guiding_tsr(np.array(core), np.concatenate(conn), np.concatenate(allS), rng, cfg.guiding)))
+    guiding = _overlap_at_handovers(guiding, stand_in)
     timings["guiding"] = time.perf_counter() - t0
     timings["total"] = sum(timings.values())
     meta = {"seed_exploration": seed, "n_checks": ex.n_checks, "clearance": clear.as_dict(),
@@ -144,6 +142,36 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
                               smoothed=seg.smoothed, staircase=seg.staircase, guiding_ref=tuple(guiding),
                               times_s=demo.times_s, timings_s=timings, T_ref_obj=demo.T_ref_obj, meta=meta,
                               clearance_m=clear.clearance_m)
+
+
+def _stand_in(pe, T_demo: np.ndarray) -> np.ndarray:
+    """The demonstrated pose, or where it collides, its nearest feasible connected sample."""
+    if pe.demo_feasible or not pe.connected.any():
+        return T_demo
+    c = pe.samples[pe.connected]
+    return c[int(np.argmin(np.linalg.norm(c[:, :3, 3] - T_demo[:3, 3], axis=1)))]
+
+
+def _overlap_at_handovers(guiding: list, stand_in: dict) -> list:
+    """Adjacent guiding TSRs both contain the two poses where one segment hands over to the next (the
+    last of the one, the first of the other), so a path can always pass from one to the next: each TSR is
+    fitted to its own segment's poses, and a demonstration that turns the object fast at a boundary (a nut
+    spun while it comes off) leaves the two apart in rotation."""
+    out = list(guiding)
+    for k in range(len(out) - 1):
+        ((s0, e0), a), ((s1, e1), b) = out[k], out[k + 1]
+        if a is None or b is None:
+            continue
+        hand = [stand_in[e0 - 1], stand_in[s1]]
+        a2, b2 = a, b
+        for T in hand:
+            a2, b2 = a2.extended_to(T), b2.extended_to(T)
+        if a2 is not a or b2 is not b:
+            log.info("guiding TSRs %d and %d widened to share their hand-over poses (segment %d: %s; segment %d: "
+                     "%s; m and rad)", k, k + 1, k, np.round(a2.Bw - a.Bw, 4).tolist(), k + 1,
+                     np.round(b2.Bw - b.Bw, 4).tolist())
+        out[k], out[k + 1] = ((s0, e0), a2), ((s1, e1), b2)
+    return out
 
 
 def _require_passage(task, ratios: np.ndarray, segments, free_level: float) -> None:

@@ -109,7 +109,8 @@ def problem_for_task(task, scene, learned: LearnedConstraints | None, rng: np.ra
     cons, guiding, demo = (), (), ()
     if learned is not None:
         cons = (learned.pose_constraint_world,)
-        guiding = tuple(None if t is None else t.in_frame(task.T_world_ref) for _, t in learned.guiding_ref)
+        guiding = _reach_ends(task, tuple(None if t is None else t.in_frame(task.T_world_ref)
+                                          for _, t in learned.guiding_ref), cons)
         demo = tuple(np.einsum("ij,njk->nik", task.T_world_ref, learned.T_ref_obj[s:e])
                      for (s, e), _ in learned.guiding_ref)
     ik, sample_goal = _ik_functions(task, robot, checker)
@@ -119,6 +120,43 @@ def problem_for_task(task, scene, learned: LearnedConstraints | None, rng: np.ra
                            T_tool_object=task.T_tool_object, object_radius_m=object_radius(task),
                            clearance_m=planning_clearance_m(task, scene, learned), constraints=cons, guiding=guiding,
                            guiding_poses=demo, ik=ik, sample_goal=sample_goal, requirement=req, name=task.name)
+
+
+def _reach_ends(task, guiding: tuple, cons: tuple) -> tuple:
+    """The guiding chain with its first TSR widened to hold the task's start and its last to hold the
+    goal, when they lie outside (a nut the demonstration left seated at another angle about its stud) but
+    within the pose constraint. A start or goal that violates the pose constraint is refused at once,
+    naming the dimension and the distance."""
+    ends = [(0, "start", task.T_world_start), (len(guiding) - 1, "goal", task.T_world_goal)]
+    out = list(guiding)
+    for k, what, T in ends:
+        for c in cons:
+            d = c.displacement(T)
+            if np.linalg.norm(d) > POSE_TOL:
+                j = int(np.argmax(np.abs(d)))
+                raise PlanningError(f"{task.name}: the {what} pose violates the learned pose constraint by "
+                                    f"{_dim_amount(j, d[j])} ({DIMS[j]}): no path can keep the constraint there; "
+                                    f"give the {what} an orientation the demonstration held")
+        g = out[k] if out else None
+        if g is None:
+            continue
+        d = g.displacement(T)
+        if np.any(d):
+            j = int(np.argmax(np.abs(d) * np.r_[1.0, 1.0, 1.0, 0.05, 0.05, 0.05]))
+            log.info("%s: the %s lies %s (%s) outside the %s guiding TSR; the TSR is widened to hold it",
+                     task.name, what, _dim_amount(j, d[j]), DIMS[j], "first" if k == 0 else "last")
+            out[k] = g.extended_to(T)
+    return tuple(out)
+
+
+#: how far (m + rad) a start or goal may lie outside the pose constraint (the planner's constraint tolerance)
+POSE_TOL = PlanningProblem.__dataclass_fields__["constraint_tol"].default
+#: the six TSR dimensions, in the order of their bounds
+DIMS = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+def _dim_amount(j: int, v: float) -> str:
+    return f"{abs(v) * 1000:.2f} mm" if j < 3 else f"{np.degrees(abs(v)):.2f} deg"
 
 
 def planning_clearance_m(task, scene, learned: LearnedConstraints | None) -> float:

@@ -109,6 +109,24 @@ class TSR:
         d[3:] = _best_rpy_displacement(Tw[:3, :3], B)
         return d
 
+    def extended_to(self, T: np.ndarray, margin_m: float = 1e-4, margin_rad: float = 1e-3) -> "TSR":
+        """The TSR with each bound that ``T`` lies beyond moved just past it (by the margin): the smallest
+        widening, dimension by dimension, that contains the pose. Rotation bounds move on the rpy triple
+        of ``T`` nearest the bounds (wrap-around and the pitch singularity as :meth:`displacement`)."""
+        d = self.displacement(T)
+        if not np.any(d):
+            return self
+        B = self.Bw.copy()
+        m = np.r_[[margin_m] * 3, [margin_rad] * 3]
+        for k in range(6):
+            if d[k] < 0:
+                B[k, 0] += d[k] - m[k]
+            elif d[k] > 0:
+                B[k, 1] += d[k] + m[k]
+        if B[4, 0] < -np.pi / 2 or B[4, 1] > np.pi / 2:  # pitch cannot grow past +-90 degrees
+            B[4] = [max(B[4, 0], -np.pi / 2), min(B[4, 1], np.pi / 2)]
+        return TSR(self.T0_w, self.Tw_e, B)
+
     def contains_many(self, T: np.ndarray, tol: float = 1e-6) -> np.ndarray:
         """Vectorised :meth:`contains` for poses (N, 4, 4); rows near the pitch singularity take the exact
         scalar path."""

@@ -20,7 +20,7 @@ import trimesh
 
 import mocap_io
 from mocap_io.atomic import atomic_write_text
-from mocap_io.transforms import inv_pose, make_pose, rpy_to_matrix
+from mocap_io.transforms import make_pose, rpy_to_matrix
 from tasks import resolve_task, with_demo_endpoints
 from tasks.meshes import UNITS_M, load_body
 from tasks.show import save_task_picture

@@ -191,3 +191,20 @@ def test_exploration_replay_logs_every_query():
     ex = explore(task, poses, free, 0.0009, cfg, seed=3)
     assert r["n_queries"] == ex.n_checks > 3 * 15
     assert r["replay_s"] > 0 and r["explore_s"] > 0
+
+
+def test_adjacent_guiding_tsrs_share_their_hand_over_poses():
+    """A nut spun fast at a segment boundary: the two TSRs fitted to their own segments' poses are apart in
+    yaw; after learning's hand-over step both hold the last pose of the one and the first of the other."""
+    from mocap_io.transforms import make_pose, rpy_to_matrix
+    from pipeline.learning import _overlap_at_handovers
+    from pipeline.tsr import TSR
+    B = np.array([[-0.001, 0.001]] * 3 + [[-0.02, 0.02]] * 2 + [[-0.05, 0.05]])
+    a = TSR(np.eye(4), np.eye(4), B)
+    b = TSR(make_pose(rpy_to_matrix(np.array([0.0, 0.0, 0.25])), [0, 0, 0.01]), np.eye(4), B)
+    last_a = make_pose(rpy_to_matrix(np.array([0.0, 0.0, 0.05])), [0, 0, 0.001])
+    first_b = make_pose(rpy_to_matrix(np.array([0.0, 0.0, 0.2])), [0, 0, 0.009])
+    assert not (a.contains(first_b) or b.contains(last_a))
+    out = _overlap_at_handovers([((0, 10), a), ((10, 20), b), ((20, 30), None)], {9: last_a, 10: first_b})
+    (_, a2), (_, b2), (_, free) = out
+    assert all(t.contains(T) for t in (a2, b2) for T in (last_a, first_b)) and free is None

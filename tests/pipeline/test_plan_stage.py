@@ -3,6 +3,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "learned"
 
@@ -63,3 +64,24 @@ def test_the_race_on_a_task_with_a_hard_requirement_runs_only_the_pose_keeping_e
     res = plan_task(get_task("retrieve_cup"), learned, "race", replace(CBiRRTConfig(), timeout_s=60.0), seed=0).result
     assert res.status is PlanStatus.SUCCESS, res.reason
     assert res.stats["entrants"] == ["cbirrt-guiding-pose"] and res.stats["winner"] == "cbirrt-guiding-pose"
+
+
+def test_a_goal_outside_the_last_guiding_tsr_widens_it_and_a_tilted_one_is_refused():
+    """A nut left seated at another angle about its stud: the last TSR is widened to hold the goal; a goal
+    tilted beyond the pose constraint stops planning at once, naming the dimension and the amount."""
+    from types import SimpleNamespace
+
+    from mocap_io.transforms import make_pose, rpy_to_matrix
+    from pipeline.errors import PlanningError
+    from pipeline.plan_stage import _reach_ends
+    from pipeline.tsr import TSR
+    last = TSR(np.eye(4), np.eye(4), np.array([[-0.001, 0.001]] * 3 + [[-0.02, 0.02]] * 2 + [[-0.1, 0.1]]))
+    upright = TSR(np.eye(4), np.eye(4), np.array([[-np.inf, np.inf]] * 3 + [[-0.1, 0.1]] * 2 + [[-np.inf, np.inf]]))
+    goal = make_pose(rpy_to_matrix(np.array([0.0, 0.0, np.pi / 2])), [0, 0, 0])
+    task = SimpleNamespace(name="t", T_world_start=np.eye(4), T_world_goal=goal)
+    first, widened = _reach_ends(task, (None, last), (upright,))
+    assert first is None and widened.contains(goal) and not last.contains(goal)
+    tilted = SimpleNamespace(name="t", T_world_start=np.eye(4),
+                             T_world_goal=make_pose(rpy_to_matrix(np.array([0.3, 0.0, 0.0])), [0, 0, 0]))
+    with pytest.raises(PlanningError, match=r"goal pose violates the learned pose constraint by 11.46 deg \(roll\)"):
+        _reach_ends(tilted, (None, last), (upright,))

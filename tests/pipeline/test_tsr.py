@@ -155,3 +155,23 @@ def test_contains_axis_angle_agrees_with_contains_rotations(rng, pitch_box, fram
             assert 0 < a.sum() < len(a)
     with pytest.raises(ValueError, match="unbounded translation"):
         TSR(T0, TE, np.r_[np.zeros((3, 2)), B[3:]]).contains_axis_angle(u, ang)
+
+
+def test_extended_to_holds_the_pose_across_the_wrap_and_in_a_turned_frame():
+    from mocap_io.transforms import make_pose, rpy_to_matrix
+    T0 = make_pose(rpy_to_matrix(np.array([0.3, -0.2, 2.9])), [0.1, 0.2, 0.3])
+    B = np.array([[-0.01, 0.01], [-0.01, 0.01], [0, 0.05], [-0.1, 0.1], [-0.1, 0.1], [3.0, 3.1]])  # yaw at +pi
+    t = TSR(T0, np.eye(4), B)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        T = T0 @ make_pose(rpy_to_matrix(rng.uniform([-0.5, -1.2, -np.pi], [0.5, 1.2, np.pi])),
+                           rng.uniform(-0.05, 0.05, 3))
+        e = t.extended_to(T)
+        assert e.contains(T)
+        assert np.all(e.Bw[:, 0] <= t.Bw[:, 0]) and np.all(e.Bw[:, 1] >= t.Bw[:, 1])  # only ever wider
+    inside = T0 @ make_pose(np.eye(3), [0.0, 0.0, 0.02]) @ make_pose(rpy_to_matrix(np.array([0, 0, 3.05])))
+    assert t.extended_to(inside) is t
+    # just past yaw = +pi (stored as -pi + 0.05): the yaw bound grows by 0.09 rad upwards, not by 2 pi down
+    past = T0 @ make_pose(rpy_to_matrix(np.array([0.0, 0.0, -np.pi + 0.05])))
+    e = t.extended_to(past)
+    assert np.isclose(e.Bw[5, 1], np.pi + 0.05 + 1e-3) and e.Bw[5, 0] == 3.0
