@@ -12,9 +12,9 @@ import numpy as np
 from mocap_io.atomic import atomic_write_text
 from pipeline.bullet import pb
 from tasks import build_scene
-from tasks.clearance import ClearanceEstimate, tightest_clearance
+from tasks.clearance import ClearanceEstimate, DemoContact, demo_contact, tightest_clearance
 from .demonstration import Demonstration
-from .errors import LearningError
+from .errors import DemonstrationError, LearningError
 from .exploration import ExplorationConfig, explore
 from .guiding import GuidingConfig, guiding_tsr
 from .pose_constraint import RVDConfig, learn_pose_constraint
@@ -22,7 +22,7 @@ from .segmentation import segment
 from .tsr import TSR, tsr_from_dict, tsr_to_dict
 
 __all__ = ["LearnConfig", "LearnedConstraints", "learn", "load_learned", "demo_clearance",
-           "learned_clearance_m"]
+           "learned_clearance_m", "examine_demonstration", "misplaced_message"]
 
 log = logging.getLogger(__name__)
 
@@ -102,7 +102,9 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
         raise LearningError("learn() needs an explicit numpy.random.Generator (rng=np.random.default_rng(seed))")
     timings = {}
     t0 = time.perf_counter()
-    clear = demo_clearance(task, demo.T_ref_obj)
+    clear, contact = examine_demonstration(task, demo.T_ref_obj)
+    if contact.misplaced:
+        raise DemonstrationError(misplaced_message(task, contact))
     timings["clearance"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     R_world = np.einsum("ij,njk->nik", task.T_world_ref[:3, :3], demo.T_ref_obj[:, :3, :3])
@@ -136,6 +138,7 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
     timings["guiding"] = time.perf_counter() - t0
     timings["total"] = sum(timings.values())
     meta = {"seed_exploration": seed, "n_checks": ex.n_checks, "clearance": clear.as_dict(),
+            "demo_contact": contact.as_dict(),
             "exploration_wall_s": ex.wall_time_s, "exploration_processes": ex.n_processes, "k": seg.k, "source": demo.source,
             "config": json.loads(json.dumps(asdict(cfg), default=float))}
     return LearnedConstraints(task=task.name, pose_constraint_world=pose, segments=seg.segments, ratios=ex.ratios,
@@ -153,23 +156,25 @@ def _stand_in(pe, T_demo: np.ndarray) -> np.ndarray:
 
 
 def _overlap_at_handovers(guiding: list, stand_in: dict) -> list:
-    """Adjacent guiding TSRs both contain the two poses where one segment hands over to the next (the
-    last of the one, the first of the other), so a path can always pass from one to the next: each TSR is
-    fitted to its own segment's poses, and a demonstration that turns the object fast at a boundary (a nut
-    spun while it comes off) leaves the two apart in rotation."""
+    """Adjacent guiding TSRs both contain the pose where one segment hands over to the next (of the last
+    pose of the one and the first of the other, the one nearer both TSRs), so a path can always pass from
+    one to the next: each TSR is fitted to its own segment's poses, and a demonstration that turns the
+    object fast at a boundary (a nut spun while it comes off) can leave the two apart in rotation."""
+    w = np.r_[1.0, 1.0, 1.0, 0.01, 0.01, 0.01]  # 1 mm counts as much as 0.1 rad
     out = list(guiding)
     for k in range(len(out) - 1):
         ((s0, e0), a), ((s1, e1), b) = out[k], out[k + 1]
         if a is None or b is None:
             continue
-        hand = [stand_in[e0 - 1], stand_in[s1]]
-        a2, b2 = a, b
-        for T in hand:
-            a2, b2 = a2.extended_to(T), b2.extended_to(T)
+        cands = [stand_in[e0 - 1], stand_in[s1]]
+        cost = [float(np.abs(w * a.displacement(T)).sum() + np.abs(w * b.displacement(T)).sum()) for T in cands]
+        H = cands[int(np.argmin(cost))]
+        a2, b2 = a.extended_to(H), b.extended_to(H)
         if a2 is not a or b2 is not b:
-            log.info("guiding TSRs %d and %d widened to share their hand-over poses (segment %d: %s; segment %d: "
-                     "%s; m and rad)", k, k + 1, k, np.round(a2.Bw - a.Bw, 4).tolist(), k + 1,
-                     np.round(b2.Bw - b.Bw, 4).tolist())
+            with np.errstate(invalid="ignore"):  # unbounded dimensions: inf - inf
+                grow = [np.nan_to_num(t2.Bw - t.Bw).round(4).tolist() for t, t2 in ((a, a2), (b, b2))]
+            log.info("guiding TSRs %d and %d widened to share their hand-over pose: %s and %s (m, rad)", k, k + 1,
+                     grow[0], grow[1])
         out[k], out[k + 1] = ((s0, e0), a2), ((s1, e1), b2)
     return out
 
@@ -195,13 +200,20 @@ def learned_clearance_m(task, learned: LearnedConstraints) -> float:
 
 
 def demo_clearance(task, T_ref_path: np.ndarray) -> ClearanceEstimate:
+    """The tightest clearance of ``task``'s scene along a demonstrated path (see :func:`examine_demonstration`)."""
+    return examine_demonstration(task, T_ref_path)[0]
+
+
+def examine_demonstration(task, T_ref_path: np.ndarray) -> tuple[ClearanceEstimate, DemoContact]:
     """The tightest clearance of ``task``'s scene along a demonstrated path (and at the task's start and goal
-    when known), in a scene of its own; a decomposition that strays more than a tenth of it is warned of."""
+    when known), and how deep the demonstrated poses go into the geometry, in a scene of its own. A
+    decomposition that strays more than a tenth of the clearance is warned of."""
     client = pb.connect(pb.DIRECT)
     try:
         scene = build_scene(task, client)
         ends = [T for T in (task.T_ref_start, task.T_ref_goal) if T is not None]
         est = tightest_clearance(scene, T_ref_path, ends)
+        contact = demo_contact(scene, T_ref_path, est.clearance_m)
     finally:
         pb.disconnect(client)
     for rep in task.decomposition:
@@ -209,5 +221,17 @@ def demo_clearance(task, T_ref_path: np.ndarray) -> ClearanceEstimate:
             log.warning("%s: the convex pieces stray %.3f mm from the mesh, more than a tenth of the tightest "
                         "clearance (%.2f mm); give the mesh as convex parts or lower max_deviation_m", rep.source,
                         rep.deviation_m * 1000, est.clearance_m * 1000)
-    log.info("%s: tightest clearance %.3f mm", task.name, est.clearance_m * 1000)
-    return est
+    log.info("%s: tightest clearance %.3f mm; %.0f %% of the demonstrated poses penetrate the geometry, at most "
+             "%.2f mm", task.name, est.clearance_m * 1000, 100 * contact.colliding_share,
+             contact.max_penetration_m * 1000)
+    return est, contact
+
+
+def misplaced_message(task, contact: DemoContact) -> str:
+    """What to do when the demonstration and the geometry do not match."""
+    return (f"{task.name}: {100 * contact.colliding_share:.0f} % of the demonstrated poses are inside the "
+            f"{task.reference.name}'s geometry, up to {contact.max_penetration_m * 1000:.1f} mm deep: the "
+            "recording and the meshes do not match. Most often a rigid body's pivot is not at its mesh's "
+            "origin: give the mesh's origin in the rigid body's frame as [demo] T_body_object (or "
+            "T_body_reference); check the units and the body names too. show_task.py draws the path on the "
+            "geometry")

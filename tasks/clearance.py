@@ -22,7 +22,8 @@ import numpy as np
 from mocap_io.transforms import pq_from_pose
 from .scene import Scene
 
-__all__ = ["ClearanceEstimate", "tightest_clearance", "pose_gap_m", "MIN_CLEARANCE_M"]
+__all__ = ["ClearanceEstimate", "tightest_clearance", "pose_gap_m", "MIN_CLEARANCE_M", "DemoContact",
+           "demo_contact"]
 
 log = logging.getLogger(__name__)
 
@@ -107,3 +108,33 @@ def tightest_clearance(scene: Scene, T_ref_path: np.ndarray, T_ref_ends=(), cap_
                     MIN_CLEARANCE_M * 1000)
         best = ClearanceEstimate(MIN_CLEARANCE_M, best.at_index, best.spans_m, best.n_probed)
     return best
+
+
+@dataclass(frozen=True)
+class DemoContact:
+    """How the demonstrated poses sit in the geometry: the share of them that penetrate it and the deepest
+    penetration (m). ``misplaced``: so many so deep that the geometry and the recording do not match (a
+    rigid body's pivot off its mesh's origin, wrong units, the wrong reference body)."""
+
+    colliding_share: float
+    max_penetration_m: float
+    n_poses: int
+    misplaced: bool = False
+
+    def as_dict(self) -> dict:
+        return {"colliding_share": round(self.colliding_share, 4),
+                "max_penetration_mm": round(self.max_penetration_m * 1000, 3), "n_poses": self.n_poses,
+                "misplaced": self.misplaced}
+
+
+def demo_contact(scene: Scene, T_ref_path: np.ndarray, clearance_m: float, n: int = 60) -> DemoContact:
+    """How deep the demonstrated poses go into the geometry. Demonstrations graze the walls of a passage
+    (a few poses a fraction of a millimetre in); a quarter of the poses or more, deeper than a millimetre
+    and than twice the clearance, means the recording does not match the geometry."""
+    T = np.asarray(T_ref_path, dtype=float)
+    idx = np.unique(np.linspace(0, len(T) - 1, min(n, len(T))).astype(int))
+    T_world = np.einsum("ij,njk->nik", scene.task.T_world_ref, T[idx])
+    depth = np.array([scene.object_penetration(Tw) for Tw in T_world])
+    share, deepest = float(np.mean(depth > 1e-4)), float(depth.max())
+    bad = share >= 0.25 and deepest > max(0.001, 2 * clearance_m)
+    return DemoContact(share, deepest, len(T_world), bad)

@@ -26,7 +26,7 @@ from tasks.meshes import UNITS_M, load_body
 from tasks.show import save_task_picture
 from ..demonstration import align, load_demonstration, static_pose
 from ..errors import PipelineError
-from ..learning import demo_clearance
+from ..learning import examine_demonstration, misplaced_message
 
 __all__ = ["main", "guess_units"]
 
@@ -219,7 +219,9 @@ def main(argv: list[str] | None = None) -> int:
             task = resolve_task(f)
             demo = load_demonstration(task)
             task = with_demo_endpoints(task, demo.T_ref_obj, demo.T_tool_object)
-            est = demo_clearance(task, demo.T_ref_obj)
+            est, contact = examine_demonstration(task, demo.T_ref_obj)
+            if contact.misplaced:
+                print(f"warning: {misplaced_message(task, contact)}", file=sys.stderr)
             png = save_task_picture(task, a.out / "task.png", np.random.default_rng(0), 640, 480,
                                     T_ref_path=demo.T_ref_obj, mouth_index=est.at_index, clearance_m=est.clearance_m)
             print(f"wrote {png} (tightest clearance along the demonstration {est.clearance_m * 1000:.2f} mm)")

@@ -12,7 +12,7 @@ from tasks import TASK_NAMES, demo_truth_path, resolve_task, with_demo_endpoints
 from tasks.show import save_task_picture
 from ..demonstration import load_demonstration
 from ..errors import PipelineError
-from ..learning import demo_clearance
+from ..learning import examine_demonstration, misplaced_message
 
 __all__ = ["main"]
 
@@ -28,7 +28,7 @@ def main(argv: list[str] | None = None) -> int:
         task = resolve_task(a.task)
         demo = load_demonstration(task)
         task = with_demo_endpoints(task, demo.T_ref_obj, demo.T_tool_object)
-        est = demo_clearance(task.learn_task if task.learn_from else task, demo.T_ref_obj)
+        est, contact = examine_demonstration(task.learn_task if task.learn_from else task, demo.T_ref_obj)
     except PipelineError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -37,4 +37,9 @@ def main(argv: list[str] | None = None) -> int:
     save_task_picture(task, out, np.random.default_rng(a.seed), a.width, int(a.width * 0.75), T_ref_path=own_path,
                       mouth_index=est.at_index, clearance_m=est.clearance_m)
     print(f"wrote {out}")
+    if contact.misplaced:
+        print(f"warning: {misplaced_message(task, contact)}", file=sys.stderr)
+    else:
+        print(f"{100 * contact.colliding_share:.0f} % of the demonstrated poses graze the geometry, at most "
+              f"{contact.max_penetration_m * 1000:.2f} mm deep; tightest clearance {est.clearance_m * 1000:.2f} mm")
     return 0

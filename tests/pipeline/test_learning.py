@@ -88,9 +88,10 @@ def test_learn_segments_the_passage_and_round_trips_json(nut_demo, tmp_path):
     assert L.guiding_ref[-1][1] is None  # carrying the nut away: free space
     first = L.guiding_ref[0][1]
     assert first is not None
-    # in the passage the TSR keeps the nut on the stud: ~1 mm sideways, tens of mm along
+    # in the passage the TSR keeps the nut on the stud: a few mm sideways (the radial gap is 1 mm; connected
+    # samples near the mouth, where the nut is partly off, widen it), tens of mm along
     ext = first.Bw[:3, 1] - first.Bw[:3, 0]
-    assert sorted(ext)[1] < 0.004 and max(ext) > 0.03
+    assert sorted(ext)[1] < 0.006 and max(ext) > 0.03
     # the nut's yaw (turning on the stud) is free, its tilt is bounded
     B = L.pose_constraint_world.Bw[3:]
     assert np.isinf(B).any() and np.isfinite(B).sum() == 4
@@ -195,7 +196,8 @@ def test_exploration_replay_logs_every_query():
 
 def test_adjacent_guiding_tsrs_share_their_hand_over_poses():
     """A nut spun fast at a segment boundary: the two TSRs fitted to their own segments' poses are apart in
-    yaw; after learning's hand-over step both hold the last pose of the one and the first of the other."""
+    yaw; after learning's hand-over step both hold the hand-over pose (of the last pose of the one and the
+    first of the other, the one nearer both)."""
     from mocap_io.transforms import make_pose, rpy_to_matrix
     from pipeline.learning import _overlap_at_handovers
     from pipeline.tsr import TSR
@@ -207,4 +209,6 @@ def test_adjacent_guiding_tsrs_share_their_hand_over_poses():
     assert not (a.contains(first_b) or b.contains(last_a))
     out = _overlap_at_handovers([((0, 10), a), ((10, 20), b), ((20, 30), None)], {9: last_a, 10: first_b})
     (_, a2), (_, b2), (_, free) = out
-    assert all(t.contains(T) for t in (a2, b2) for T in (last_a, first_b)) and free is None
+    H = first_b  # 0.15 rad beyond the first TSR; last_a is 0.2 rad beyond the second
+    assert a2.contains(H) and b2.contains(H) and free is None
+    assert np.isclose(a2.Bw[5, 1], 0.2 + 1e-3) and np.allclose(b2.Bw, b.Bw, atol=2e-4)  # b: a margin at most

@@ -1,0 +1,127 @@
+"""Demonstrations as users record them: each case works or stops early with a reason. Every demo here is
+made for its case from a committed take (moved, occluded, re-timed) and written as a file again."""
+import dataclasses
+import logging
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import mocap_io
+from mocap_io import RigidBodyTrack, Take, write_motive
+from mocap_io.transforms import translation
+from pipeline.demonstration import FilterConfig, filter_track, load_demonstration
+from pipeline.errors import DemonstrationError, LearningError
+from pipeline.learning import LearnConfig, learn
+from tasks import demo_path, get_task
+
+FAST = LearnConfig(exploration=dataclasses.replace(LearnConfig().exploration, n_workers=1, n_total_max=40,
+                                                   n_feasible_max=20))
+
+
+def _take(name: str) -> Take:
+    return mocap_io.read(demo_path(name))
+
+
+def _with(take: Take, body: str, **fields) -> Take:
+    tr = dataclasses.replace(take.body(body), **fields)
+    return dataclasses.replace(take, bodies={**take.bodies, body: tr})
+
+
+def test_a_demonstration_that_never_enters_the_passage_stops_learning_at_once(tmp_path):
+    """The nut carried 12 cm in front of the stud the whole time: no segment is narrow."""
+    task = get_task("remove_nut")
+    take = _take("remove_nut")
+    nut, hub = take.body("lug_nut"), take.body("hub")
+    R_ref = Rotation.from_quat(hub.quaternions_xyzw[np.flatnonzero(hub.valid)[0]]).as_matrix()
+    axis_world = R_ref @ task.T_refbody_ref[:3, :3] @ [0.0, 0.0, 1.0]  # the stud's axis in the mocap world
+    moved = _with(take, "lug_nut", positions_m=nut.positions_m + 0.12 * axis_world)
+    f = write_motive(moved, tmp_path / "away.csv")
+    demo = load_demonstration(task, f)
+    with pytest.raises(LearningError, match=r"no narrow passage in the demonstration: the feasible-sample ratio "
+                                            r"of every segment is above 0.95 \(ratios (0.9|1.0)"):
+        learn(task, demo, FAST, np.random.default_rng(0))
+
+
+def test_a_pivot_off_the_mesh_origin_is_caught_before_exploring(tmp_path):
+    """The cup's rigid body pivot 15 mm to the side and 10 mm up of the cup's origin."""
+    task = get_task("retrieve_cup")
+    wrong = dataclasses.replace(task, demo=dataclasses.replace(task.demo, T_body_object=translation([0, 0.015, 0.01])))
+    demo = load_demonstration(wrong)
+    with pytest.raises(DemonstrationError, match=r"inside the shelf's geometry.*T_body_object"):
+        learn(wrong, demo, FAST, np.random.default_rng(0))
+
+
+def test_demo_penetration_is_measured_and_kept(tmp_path):
+    task = get_task("remove_nut")
+    L = learn(task, load_demonstration(task), FAST, np.random.default_rng(0))
+    c = L.meta["demo_contact"]
+    assert 0 < c["max_penetration_mm"] < 0.5 and c["colliding_share"] < 0.25 and not c["misplaced"]
+    assert 0.7 < L.clearance_m * 1000 < 1.0  # the nut's 0.95 mm radial gap, measured on the geometry
+
+
+def test_heavy_occlusion_is_a_warning_with_the_share_and_the_gap(tmp_path, caplog):
+    task = get_task("remove_nut")
+    take = _take("remove_nut")
+    nut = take.body("lug_nut")
+    rng = np.random.default_rng(1)
+    valid = nut.valid & (rng.random(len(nut.valid)) < 0.4)
+    hidden = _with(take, "lug_nut", valid=valid, positions_m=np.where(valid[:, None], nut.positions_m, np.nan),
+                   quaternions_xyzw=np.where(valid[:, None], nut.quaternions_xyzw, np.nan))
+    f = write_motive(hidden, tmp_path / "hidden.csv")
+    with caplog.at_level(logging.WARNING, logger="pipeline.demonstration"):
+        demo = load_demonstration(task, f)
+    msg = " ".join(r.getMessage() for r in caplog.records)
+    assert "'lug_nut' is tracked in 4" in msg and "longest gap" in msg
+    assert 0.3 < demo.tracked_share < 0.5
+
+
+def test_a_reference_body_never_tracked_is_named_as_such(tmp_path):
+    task = get_task("remove_nut")
+    take = _take("remove_nut")
+    hub = take.body("hub")
+    n = len(hub.valid)
+    blind = _with(take, "hub", valid=np.zeros(n, bool), positions_m=np.full((n, 3), np.nan),
+                  quaternions_xyzw=np.full((n, 4), np.nan))
+    f = write_motive(blind, tmp_path / "blind.csv")
+    with pytest.raises(DemonstrationError, match=r"the reference body 'hub' is in the file but never tracked"):
+        load_demonstration(task, f)
+
+
+def _turning_track(rate_hz: float, gap_s: tuple, seconds: float = 3.0):
+    """A body moving straight at 5 cm/s and turning at 90 deg/s about a tilted axis, with one gap."""
+    t = np.arange(0.0, seconds, 1.0 / rate_hz)
+    axis = np.array([0.2, 0.3, 1.0]) / np.linalg.norm([0.2, 0.3, 1.0])
+    R = Rotation.from_rotvec(np.outer(np.radians(90.0) * t, axis))
+    P = np.c_[0.05 * t, 0.01 * t, 0.3 + 0 * t]
+    valid = ~((t >= gap_s[0]) & (t < gap_s[1]))
+    Q = R.as_quat()
+    return t, R, P, RigidBodyTrack("b", np.arange(len(t)), t, np.where(valid[:, None], P, np.nan),
+                                   np.where(valid[:, None], Q, np.nan), valid, np.full(len(t), np.nan))
+
+
+def test_orientation_in_a_long_gap_follows_the_geodesic_at_240_hz():
+    """0.45 s without the body at 240 Hz: orientation interpolated on SO(3), no hold-then-jump."""
+    t, R, P, tr = _turning_track(240.0, (1.2, 1.65))
+    ts, T = filter_track(tr, FilterConfig())
+    Rs = Rotation.from_matrix(T[:, :3, :3])
+    step = np.degrees((Rs[:-1].inv() * Rs[1:]).magnitude())
+    assert step.max() < 1.0  # 90 deg/s is 0.375 deg a frame
+    i = np.searchsorted(t, ts)
+    err = np.degrees((R[i].inv() * Rs).magnitude())
+    assert err.max() < 1.5
+
+
+def test_position_in_a_gap_in_the_passage_stays_on_the_line():
+    """A 0.3 s gap while the object moves straight: no sideways drift beyond a tenth of a millimetre."""
+    t, R, P, tr = _turning_track(120.0, (1.0, 1.3))
+    ts, T = filter_track(tr, FilterConfig())
+    i = np.searchsorted(t, ts)
+    side = np.linalg.norm(T[:, :3, 3] - P[i], axis=1)
+    assert side.max() < 1e-4
+
+
+def test_filter_windows_are_seconds_not_frames():
+    cfg = FilterConfig()
+    assert cfg.frames(cfg.chart_s, 1 / 120) == 61 and cfg.frames(cfg.chart_s, 1 / 240) == 121
+    assert cfg.frames(cfg.outlier_window_s, 1 / 120) == 9 and cfg.frames(cfg.outlier_window_s, 1 / 240) == 19
