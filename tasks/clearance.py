@@ -74,7 +74,7 @@ def _spans(scene: Scene, T: np.ndarray, axes: np.ndarray, cap_m: float) -> np.nd
 
 
 def tightest_clearance(scene: Scene, T_ref_path: np.ndarray, T_ref_ends=(), cap_m: float = 0.02,
-                       n_probe: int = 24) -> ClearanceEstimate:
+                       n_probe: int = 12) -> ClearanceEstimate:
     """The tightest clearance along a demonstrated path ``T_ref_path`` (N, 4, 4, reference frame) in
     ``scene``, and at most the gap at each pose of ``T_ref_ends`` (start and goal).
 
