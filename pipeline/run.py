@@ -161,7 +161,11 @@ def _learn(task, demo, demo_file: Path, cfg: RunConfig, out: Path, rep: RunRepor
                          tsr_plot=str(out / "tsr.png"))
     clock.stop()
     n_tsr = sum(t is not None for _, t in learned.guiding_ref)
-    say(f"[2/5] learn: {len(learned.segments)} segments, {n_tsr} guiding TSRs; {got.how}")
+    c = learned.meta.get("demo_contact")
+    geo = "" if learned.clearance_m is None or c is None else (
+        f"; tightest clearance {learned.clearance_m * 1000:.2f} mm, the demonstration {c['colliding_share']:.0%} "
+        f"in contact, at most {c['max_penetration_mm']:.2f} mm deep")
+    say(f"[2/5] learn: {len(learned.segments)} segments, {n_tsr} guiding TSRs{geo}; {got.how}")
     return learned
 
 
