@@ -120,6 +120,8 @@ class DemoContact:
     max_penetration_m: float
     n_poses: int
     misplaced: bool = False
+    start_gap_m: float | None = None  # the task's start and goal: their distance to the geometry
+    goal_gap_m: float | None = None
 
     def as_dict(self) -> dict:
         return {"colliding_share": round(self.colliding_share, 4),

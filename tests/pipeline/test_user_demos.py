@@ -125,3 +125,14 @@ def test_filter_windows_are_seconds_not_frames():
     cfg = FilterConfig()
     assert cfg.frames(cfg.chart_s, 1 / 120) == 61 and cfg.frames(cfg.chart_s, 1 / 240) == 121
     assert cfg.frames(cfg.outlier_window_s, 1 / 120) == 9 and cfg.frames(cfg.outlier_window_s, 1 / 240) == 19
+
+
+def test_a_pivot_20_mm_off_that_misses_the_seated_start_is_caught():
+    """The nut's rigid body pivot 20 mm off the nut's origin: the recorded nut slides beside the stud (in
+    free space, so no penetration tells), and never comes near the task's seated start."""
+    task = get_task("remove_nut")
+    wrong = dataclasses.replace(task, demo=dataclasses.replace(task.demo, T_body_object=translation([0.02, 0, 0])))
+    demo = load_demonstration(wrong)
+    with pytest.raises(DemonstrationError, match=r"never comes within (19|20)\.\d mm of the task's start, which sits in a "
+                                                 r"narrow place.*T_body_object"):
+        learn(wrong, demo, FAST, np.random.default_rng(0))
