@@ -59,3 +59,34 @@ def test_transfer_variant_aligns_the_demo_in_its_recording_frame(name, paper):
     goal = get_task(paper).T_ref_goal if paper == "insert_nut" else get_task(paper).T_ref_start
     end = a.T_ref_obj[-1] if paper == "insert_nut" else a.T_ref_obj[0]
     assert np.linalg.norm(end[:3, 3] - goal[:3, 3]) < 0.003
+
+
+def test_the_grasp_is_measured_from_a_tracked_hand():
+    """A hand body holding the object at a fixed pose (with marker noise): the grasp is that pose."""
+    from scipy.spatial.transform import Rotation
+
+    from mocap_io import RigidBodyTrack, Take, TakeMetadata
+    from mocap_io.transforms import make_pose, pq_from_pose
+    from pipeline.demonstration import measure_grasp
+
+    rng = np.random.default_rng(3)
+    n = 300
+    t = np.arange(n) / 120.0
+    T_tool_obj = make_pose(Rotation.from_euler("xyz", [10, -70, 30], degrees=True).as_matrix(), [0.02, -0.01, 0.05])
+    T_hand_tool = make_pose(Rotation.from_euler("z", 90, degrees=True).as_matrix(), [0.0, 0.0, 0.1])
+    hand, obj = [], []
+    for k in range(n):
+        T_h = make_pose(Rotation.from_rotvec([0.3 * np.sin(t[k]), 0.2, t[k]]).as_matrix(), [0.5 + 0.1 * t[k], 0, 1])
+        T_o = T_h @ T_hand_tool @ T_tool_obj
+        T_o[:3, 3] += rng.normal(0, 0.0003, 3)
+        hand.append(pq_from_pose(T_h))
+        obj.append(pq_from_pose(T_o))
+
+    def track(name, pq):
+        P, Q = np.array([p for p, _ in pq]), np.array([q for _, q in pq])
+        return RigidBodyTrack(name, np.arange(n), t, P, Q, np.ones(n, bool), np.full(n, np.nan))
+
+    take = Take({"hand": track("hand", hand), "obj": track("obj", obj)}, TakeMetadata(format="test"))
+    T = measure_grasp(take, "obj", "hand", np.eye(4), T_hand_tool, 0.0, t[-1])
+    assert np.linalg.norm(T[:3, 3] - T_tool_obj[:3, 3]) < 2e-4
+    assert np.degrees(Rotation.from_matrix(T[:3, :3].T @ T_tool_obj[:3, :3]).magnitude()) < 0.1

@@ -169,3 +169,14 @@ def test_a_worker_killed_in_a_trial_loses_nothing_and_duplicates_nothing(tmp_pat
         df = pd.read_parquet(f)
         assert sorted(_keys(df)) == [("retrieve_cup", "cbirrt-guiding-pose", s) for s in range(6)]
         assert (df["status"] == "success").all()
+
+
+def test_the_benchmark_takes_a_task_file(tmp_path):
+    """A user's task file in --tasks: its rows carry the task's name, its constraints learned for it."""
+    from pipeline.benchmarks.cli.benchmark import main
+    peg = Path(__file__).resolve().parents[3] / "tasks" / "examples" / "peg_in_hole" / "task.toml"
+    code = main(["--tasks", str(peg), "--methods", "cbirrt-guiding-pose", "--trials", "2", "--timeout-s", "30",
+                 "--workers", "1", "--out", str(tmp_path)])
+    assert code == 0
+    df = pd.read_parquet(tmp_path / "trials.parquet")
+    assert sorted(df["task"]) == ["peg_in_hole", "peg_in_hole"] and (df["status"] == "success").all()
