@@ -2,6 +2,7 @@
 made for its case from a committed take (moved, occluded, re-timed) and written as a file again."""
 import dataclasses
 import logging
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from pipeline.errors import DemonstrationError, LearningError
 from pipeline.learning import LearnConfig, learn
 from tasks import demo_path, get_task
 
+ROOT = Path(__file__).resolve().parents[2]
 FAST = LearnConfig(exploration=dataclasses.replace(LearnConfig().exploration, n_workers=1, n_total_max=40,
                                                    n_feasible_max=20))
 
@@ -136,3 +138,42 @@ def test_a_pivot_20_mm_off_that_misses_the_seated_start_is_caught():
     with pytest.raises(DemonstrationError, match=r"never comes within (19|20)\.\d mm of the task's start, which sits in a "
                                                  r"narrow place.*T_body_object"):
         learn(wrong, demo, FAST, np.random.default_rng(0))
+
+
+def test_the_nut_spun_off_its_stud_gives_guiding_tsrs_that_meet():
+    """The remove_nut demonstration turns the nut 2.5 turns while it comes off: in its learned constraints
+    (``results/learned``, learned by this code) every pair of adjacent guiding TSRs holds a demonstrated
+    hand-over pose, in rotation as well as translation."""
+    from pipeline.learning import load_learned
+    L = load_learned(ROOT / "results" / "learned" / "remove_nut" / "learned.json")
+    pairs = [(a, b) for a, b in zip(L.guiding_ref[:-1], L.guiding_ref[1:]) if a[1] is not None and b[1] is not None]
+    assert pairs
+    for ((s0, e0), a), ((s1, _), b) in pairs:
+        assert any(a.contains(T, tol=1e-5) and b.contains(T, tol=1e-5) for T in L.T_ref_obj[[e0 - 1, s1]])
+
+
+def test_a_goal_turned_about_the_stud_is_still_reached():
+    """insert_nut learned from a demonstration that left the nut seated at one angle (its last guiding TSR
+    bounded in yaw there), with the goal turned 0.6 rad from it: the nut is free to spin on the stud, so the
+    last TSR is widened to hold the goal instead of planning to the time limit."""
+    from pipeline.bullet import pb
+    from pipeline.learning import load_learned
+    from pipeline.plan_stage import problem_for_task
+    from pipeline.tsr import TSR
+    from tasks import build_scene
+    from mocap_io.transforms import axis_angle_matrix, make_pose
+    task = get_task("insert_nut")
+    L = load_learned(ROOT / "results" / "learned" / "insert_nut" / "learned.json")
+    (seg, last) = L.guiding_ref[-1]
+    B = last.Bw.copy()
+    B[5] = [-0.1, 0.1]  # as if the demonstration had held the nut's yaw at the end
+    L = dataclasses.replace(L, guiding_ref=L.guiding_ref[:-1] + ((seg, TSR(last.T0_w, last.Tw_e, B)),))
+    T_goal = task.T_ref_goal @ make_pose(axis_angle_matrix([0, 0, 1], 0.6))  # the arm reaches a 0.6 rad turn
+    turned = dataclasses.replace(task, T_ref_goal=T_goal)
+    assert not L.guiding_ref[-1][1].in_frame(task.T_world_ref).contains(turned.T_world_goal)
+    c = pb.connect(pb.DIRECT)
+    try:
+        prob = problem_for_task(turned, build_scene(turned, c, with_robot=True), L, np.random.default_rng(0))
+    finally:
+        pb.disconnect(c)
+    assert prob.guiding[-1].contains(turned.T_world_goal, tol=1e-5)
