@@ -21,7 +21,7 @@ from mocap_io.transforms import wrap_near, wrap_to_pi
 from robots.kinematics import IKConfig
 from tasks import build_scene
 from tasks.reach import start_goal_configurations
-from tasks.clearance import MIN_CLEARANCE_M, tightest_clearance
+from tasks.clearance import MIN_CLEARANCE_M, settle_free, tightest_clearance
 from tasks.scene import object_radius
 from .errors import PlanningError
 from .learning import LearnedConstraints
@@ -53,6 +53,28 @@ def tilt_requirement(limit_deg: float):
     stays upright)."""
     c = float(np.cos(np.radians(limit_deg)))
     return lambda T: float(T[2, 2]) >= c
+
+
+def settled_task(task, scene):
+    """``task`` with a start or goal in slight contact with the scene (a demonstration's first or last pose,
+    the object resting in its passage) moved just out of it; one deeper in is refused with the depth."""
+    changes = {}
+    for what in ("start", "goal"):
+        T_ref = task.T_ref_start if what == "start" else task.T_ref_goal
+        T_world = task.T_world_ref @ T_ref
+        T_new, moved, left = settle_free(scene, T_world)
+        if left > 0:
+            raise PlanningError(f"{task.name}: the object at its {what} pose is {left * 1000:.2f} mm inside the "
+                                f"scene ({scene.names.get(scene.reference, 'reference')} or an obstacle): give a "
+                                f"free [{what}] in the task file")
+        if moved > 0:
+            log.info("%s: the %s pose touched the scene; moved %.2f mm out of it", task.name, what, moved * 1000)
+            changes[f"T_ref_{what}"] = np.linalg.inv(task.T_world_ref) @ T_new
+    if not changes:
+        return task
+    out = dataclasses.replace(task, **changes)
+    scene.task = out
+    return out
 
 
 def _start_and_goals(task, scene, rng: np.random.Generator, n_goals: int, q_start, q_goals):
@@ -105,6 +127,7 @@ def problem_for_task(task, scene, learned: LearnedConstraints | None, rng: np.ra
     must have been built ``with_robot=True``. ``q_start``/``q_goals`` override the IK (e.g. to give
     parallel planners the same problem)."""
     robot, checker = scene.robot, scene.checker
+    task = settled_task(task, scene)
     q_start, q_goals = _start_and_goals(task, scene, rng, n_goals, q_start, q_goals)
     cons, guiding, demo = (), (), ()
     if learned is not None:

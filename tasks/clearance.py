@@ -23,7 +23,7 @@ from mocap_io.transforms import pq_from_pose
 from .scene import Scene
 
 __all__ = ["ClearanceEstimate", "tightest_clearance", "pose_gap_m", "MIN_CLEARANCE_M", "DemoContact",
-           "demo_contact"]
+           "demo_contact", "settle_free"]
 
 log = logging.getLogger(__name__)
 
@@ -140,3 +140,22 @@ def demo_contact(scene: Scene, T_ref_path: np.ndarray, clearance_m: float, n: in
     share, deepest = float(np.mean(depth > 1e-4)), float(depth.max())
     bad = share >= 0.25 and deepest > max(0.001, 2 * clearance_m)
     return DemoContact(share, deepest, len(T_world), bad)
+
+
+def settle_free(scene: Scene, T_world_obj: np.ndarray, max_shift_m: float = 0.003, margin_m: float = 5e-5,
+                iters: int = 20) -> tuple[np.ndarray, float, float]:
+    """A pose in slight contact (a demonstration's first pose, the object resting in its passage) moved out
+    of the scene by translations along the contact normals. Returns the pose, how far it moved (m) and the
+    depth it is still in (m, 0 when free); it never moves more than ``max_shift_m``."""
+    T = np.array(T_world_obj, dtype=float)
+    p0 = T[:3, 3].copy()
+    depth = 0.0
+    for _ in range(iters):
+        depth, push = scene.object_push_out(T)
+        if depth <= scene.penetration_tol_m / 2:
+            return T, float(np.linalg.norm(T[:3, 3] - p0)), 0.0
+        step = push / max(np.linalg.norm(push), 1e-12) * (depth + margin_m)
+        if np.linalg.norm(T[:3, 3] + step - p0) > max_shift_m:
+            break
+        T[:3, 3] += step
+    return np.array(T_world_obj, dtype=float), 0.0, float(depth)

@@ -68,6 +68,18 @@ class Scene:
                 depth = max(depth, -cp[8])
         return depth
 
+    def object_push_out(self, T_world_obj: np.ndarray) -> tuple[float, np.ndarray]:
+        """The deepest penetration (m, >= 0) of the object at this pose and the world-frame translation
+        (3,) that undoes it (its contact normal times the depth; zero when free)."""
+        self.set_object_pose(T_world_obj)
+        pb.performCollisionDetection(physicsClientId=self.client)
+        depth, push = 0.0, np.zeros(3)
+        env = self._env_set
+        for cp in pb.getContactPoints(bodyA=self.moving, physicsClientId=self.client):
+            if cp[2] in env and -cp[8] > depth:
+                depth, push = -cp[8], -cp[8] * np.asarray(cp[7], dtype=float)
+        return depth, push
+
     def object_in_collision_pq(self, p, q) -> bool:
         """Like :meth:`object_in_collision` with the pose as position and xyzw quaternion lists."""
         pb.resetBasePositionAndOrientation(self.moving, p, q, physicsClientId=self.client)

@@ -85,3 +85,22 @@ def test_a_goal_outside_the_last_guiding_tsr_widens_it_and_a_tilted_one_is_refus
                              T_world_goal=make_pose(rpy_to_matrix(np.array([0.3, 0.0, 0.0])), [0, 0, 0]))
     with pytest.raises(PlanningError, match=r"goal pose violates the learned pose constraint by 11.46 deg \(roll\)"):
         _reach_ends(tilted, (None, last), (upright,))
+
+
+def test_a_start_resting_in_contact_is_moved_out_and_one_deep_inside_is_refused(client):
+    """A demonstration's first pose with the cup 0.2 mm into the shelf board: moved just out of it and
+    planned from there; 5 mm into it: refused at once with the depth."""
+    from mocap_io.transforms import translation
+    from pipeline.errors import PlanningError
+    from pipeline.plan_stage import settled_task
+    from tasks import build_scene, get_task
+    task = get_task("retrieve_cup")
+    sunk = replace(task, T_ref_start=translation([0, 0, -0.0012]) @ task.T_ref_start)
+    scene = build_scene(sunk, client)
+    assert scene.object_penetration(sunk.T_world_start) > 1e-4
+    out = settled_task(sunk, scene)
+    assert scene.object_penetration(out.T_world_start) <= scene.penetration_tol_m
+    assert np.linalg.norm(out.T_ref_start[:3, 3] - sunk.T_ref_start[:3, 3]) < 0.0005
+    deep = replace(task, T_ref_start=translation([0, 0, -0.006]) @ task.T_ref_start)
+    with pytest.raises(PlanningError, match=r"the object at its start pose is [0-9.]+ mm inside the scene"):
+        settled_task(deep, scene)
