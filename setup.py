@@ -44,9 +44,9 @@ setup(
         "coacd>=1.0.5",
     ],
     extras_require={
-        "test": ["pytest>=7", "hypothesis>=6.80", "playwright>=1.40", "sstsr>=4"],
+        "test": ["pytest>=7", "hypothesis>=6.80", "playwright>=1.40", "sstsr>=4", "manifold3d>=2.3"],
         "bench": ["cvxpy>=1.3"],
-        "dev": ["pytest>=7", "hypothesis>=6.80", "playwright>=1.40", "sstsr>=4", "cvxpy>=1.3"],
+        "dev": ["pytest>=7", "hypothesis>=6.80", "playwright>=1.40", "sstsr>=4", "cvxpy>=1.3", "manifold3d>=2.3"],
     },
     entry_points={
         "console_scripts": [
