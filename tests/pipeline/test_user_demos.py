@@ -14,7 +14,7 @@ from mocap_io.transforms import translation
 from pipeline.demonstration import FilterConfig, filter_track, load_demonstration
 from pipeline.errors import DemonstrationError, LearningError
 from pipeline.learning import LearnConfig, learn
-from tasks import demo_path, get_task
+from tasks import demo_path, get_task, resolve_task, with_demo_endpoints
 
 ROOT = Path(__file__).resolve().parents[2]
 FAST = LearnConfig(exploration=dataclasses.replace(LearnConfig().exploration, n_workers=1, n_total_max=40,
@@ -31,7 +31,22 @@ def _with(take: Take, body: str, **fields) -> Take:
 
 
 def test_a_demonstration_that_never_enters_the_passage_stops_learning_at_once(tmp_path):
-    """The nut carried 12 cm in front of the stud the whole time: no segment is narrow."""
+    """A user's peg task whose recorded peg stays 20 cm beside the fixture the whole time: no segment is
+    narrow (start and goal come from the demonstration, so nothing else tells)."""
+    task = resolve_task(ROOT / "tasks" / "examples" / "peg_in_hole")
+    take = mocap_io.read(task.demo.path)
+    peg = take.body("PegRig:peg")
+    moved = _with(take, "PegRig:peg", positions_m=peg.positions_m + [0.0, 0.0, 0.2])
+    f = write_motive(moved, tmp_path / "away.csv")
+    demo = load_demonstration(task, f)
+    with pytest.raises(LearningError, match=r"no narrow passage in the demonstration: the feasible-sample ratio "
+                                            r"of every segment is above 0.95 \(ratios (0.9|1.0)"):
+        learn(with_demo_endpoints(task, demo.T_ref_obj), demo, FAST, np.random.default_rng(0))
+
+
+def test_a_demonstration_that_misses_the_task_s_seated_start_stops_before_exploring(tmp_path):
+    """remove_nut with a recording whose nut stays 12 cm out along the stud: the task's start (the nut
+    seated on its stud) is nowhere near the demonstration."""
     task = get_task("remove_nut")
     take = _take("remove_nut")
     nut, hub = take.body("lug_nut"), take.body("hub")
@@ -40,8 +55,7 @@ def test_a_demonstration_that_never_enters_the_passage_stops_learning_at_once(tm
     moved = _with(take, "lug_nut", positions_m=nut.positions_m + 0.12 * axis_world)
     f = write_motive(moved, tmp_path / "away.csv")
     demo = load_demonstration(task, f)
-    with pytest.raises(LearningError, match=r"no narrow passage in the demonstration: the feasible-sample ratio "
-                                            r"of every segment is above 0.95 \(ratios (0.9|1.0)"):
+    with pytest.raises(DemonstrationError, match=r"never comes within 1[12]\d\.\d mm of the task's start"):
         learn(task, demo, FAST, np.random.default_rng(0))
 
 
