@@ -48,7 +48,7 @@ def resolve_task(spec: str | Path) -> Task:
     p = Path(s).expanduser()
     if p.is_dir():
         p = p / "task.toml"
-    if p.suffix == ".toml" or p.exists():
+    if p.suffix == ".toml" or p.exists() or "/" in s:
         if not p.is_file():
             raise InputError(f"{p}: no such task file")
         p = p.resolve()
