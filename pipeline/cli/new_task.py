@@ -21,12 +21,10 @@ import trimesh
 import mocap_io
 from mocap_io.atomic import atomic_write_text
 from mocap_io.transforms import make_pose, rpy_to_matrix
-from tasks import resolve_task, with_demo_endpoints
 from tasks.meshes import UNITS_M, load_body
-from tasks.show import save_task_picture
-from ..demonstration import align, load_demonstration, static_pose
+from ..demonstration import align, static_pose
 from ..errors import PipelineError
-from ..learning import examine_demonstration, misplaced_message
+from .show_task import picture
 
 __all__ = ["main", "guess_units"]
 
@@ -216,15 +214,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"wrote {f}")
     if not a.no_picture:
         try:
-            task = resolve_task(f)
-            demo = load_demonstration(task)
-            task = with_demo_endpoints(task, demo.T_ref_obj, demo.T_tool_object)
-            est, contact = examine_demonstration(task, demo.T_ref_obj)
-            if contact.misplaced:
-                print(f"warning: {misplaced_message(task, contact)}", file=sys.stderr)
-            png = save_task_picture(task, a.out / "task.png", np.random.default_rng(0), 640, 480,
-                                    T_ref_path=demo.T_ref_obj, mouth_index=est.at_index, clearance_m=est.clearance_m)
-            print(f"wrote {png} (tightest clearance along the demonstration {est.clearance_m * 1000:.2f} mm)")
+            picture(f, a.out / "task.png", width=640)
         except PipelineError as e:
             print(f"{f}: written, but it does not load yet: {e}", file=sys.stderr)
             return 1

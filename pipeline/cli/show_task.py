@@ -14,7 +14,27 @@ from ..demonstration import load_demonstration
 from ..errors import PipelineError
 from ..learning import examine_demonstration, misplaced_message
 
-__all__ = ["main"]
+__all__ = ["main", "picture"]
+
+
+def picture(task_spec, out: Path | None, seed: int = 0, width: int = 800, say=print) -> Path:
+    """Load a task and its demonstration, write the task's picture (to ``out``, default ``<name>.png``) and
+    say how the demonstration sits in the geometry. Raises a ``PipelineError`` for bad input."""
+    task = resolve_task(task_spec)
+    demo = load_demonstration(task)
+    task = with_demo_endpoints(task, demo.T_ref_obj, demo.T_tool_object)
+    est, contact = examine_demonstration(task.learn_task, demo.T_ref_obj)
+    out = out or Path(f"{task.name}.png")
+    own_path = None if demo_truth_path(task).exists() else demo.T_ref_obj
+    save_task_picture(task, out, np.random.default_rng(seed), width, int(width * 0.75), T_ref_path=own_path,
+                      mouth_index=est.at_index, clearance_m=est.clearance_m)
+    say(f"wrote {out}")
+    if contact.misplaced:
+        print(f"warning: {misplaced_message(task, contact)}", file=sys.stderr)
+    else:
+        say(f"{100 * contact.colliding_share:.0f} % of the demonstrated poses graze the geometry, at most "
+            f"{contact.max_penetration_m * 1000:.2f} mm deep; tightest clearance {est.clearance_m * 1000:.2f} mm")
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -25,21 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--width", type=int, default=800, help="width of each of the two views (pixels)")
     a = ap.parse_args(argv)
     try:
-        task = resolve_task(a.task)
-        demo = load_demonstration(task)
-        task = with_demo_endpoints(task, demo.T_ref_obj, demo.T_tool_object)
-        est, contact = examine_demonstration(task.learn_task if task.learn_from else task, demo.T_ref_obj)
+        picture(a.task, a.out, a.seed, a.width)
     except PipelineError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    out = a.out or Path(f"{task.name}.png")
-    own_path = None if demo_truth_path(task).exists() else demo.T_ref_obj
-    save_task_picture(task, out, np.random.default_rng(a.seed), a.width, int(a.width * 0.75), T_ref_path=own_path,
-                      mouth_index=est.at_index, clearance_m=est.clearance_m)
-    print(f"wrote {out}")
-    if contact.misplaced:
-        print(f"warning: {misplaced_message(task, contact)}", file=sys.stderr)
-    else:
-        print(f"{100 * contact.colliding_share:.0f} % of the demonstrated poses graze the geometry, at most "
-              f"{contact.max_penetration_m * 1000:.2f} mm deep; tightest clearance {est.clearance_m * 1000:.2f} mm")
     return 0
