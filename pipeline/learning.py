@@ -1,7 +1,6 @@
 """``learn``: demonstration -> pose constraint, exploration, segmentation, guiding TSRs (Sections 4.1-4.4)."""
 from __future__ import annotations
 
-import dataclasses
 import json
 import logging
 import time
@@ -13,7 +12,7 @@ import numpy as np
 from mocap_io.atomic import atomic_write_text
 from pipeline.bullet import pb
 from tasks import build_scene
-from tasks.clearance import ClearanceEstimate, DemoContact, demo_contact, pose_gap_m, tightest_clearance
+from tasks.clearance import ClearanceEstimate, DemoContact, demo_contact, tightest_clearance
 from .demonstration import Demonstration
 from .errors import DemonstrationError, LearningError
 from .exploration import ExplorationConfig, explore
@@ -106,7 +105,7 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
     clear, contact = examine_demonstration(task, demo.T_ref_obj)
     if contact.misplaced:
         raise DemonstrationError(misplaced_message(task, contact))
-    _require_reach_of_tight_ends(task, demo.T_ref_obj, contact)
+    _require_reach_of_tight_ends(task, demo.T_ref_obj, clear)
     timings["clearance"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     R_world = np.einsum("ij,njk->nik", task.T_world_ref[:3, :3], demo.T_ref_obj[:, :3, :3])
@@ -187,14 +186,13 @@ TIGHT_END_GAP_M = 0.003
 END_REACH_M = 0.005
 
 
-def _require_reach_of_tight_ends(task, T_ref_path: np.ndarray, contact: DemoContact) -> None:
+def _require_reach_of_tight_ends(task, T_ref_path: np.ndarray, clear: ClearanceEstimate) -> None:
     """A task's own start or goal in a narrow place (a nut seated on its stud) must be where the
     demonstration went: a demonstration that never comes near it was recorded with a rigid body's pivot
     off its mesh's origin, or of another motion, and would be learned without its passage."""
     P = np.asarray(T_ref_path)[:, :3, 3]
-    for what, gap in (("start", contact.start_gap_m), ("goal", contact.goal_gap_m)):
-        T = task.T_ref_start if what == "start" else task.T_ref_goal
-        if T is None or gap is None or gap > TIGHT_END_GAP_M:
+    for what, T, gap in zip(("start", "goal"), (task.T_ref_start, task.T_ref_goal), clear.end_gaps_m):
+        if gap is None or gap > TIGHT_END_GAP_M:
             continue
         d = float(np.min(np.linalg.norm(P - T[:3, 3], axis=1)))
         if d > END_REACH_M:
@@ -236,12 +234,8 @@ def examine_demonstration(task, T_ref_path: np.ndarray) -> tuple[ClearanceEstima
     client = pb.connect(pb.DIRECT)
     try:
         scene = build_scene(task, client)
-        ends = [T for T in (task.T_ref_start, task.T_ref_goal) if T is not None]
-        est = tightest_clearance(scene, T_ref_path, ends)
+        est = tightest_clearance(scene, T_ref_path, (task.T_ref_start, task.T_ref_goal))
         contact = demo_contact(scene, T_ref_path, est.clearance_m)
-        gaps = [None if T is None else pose_gap_m(scene, task.T_world_ref @ T, 0.02)
-                for T in (task.T_ref_start, task.T_ref_goal)]
-        contact = dataclasses.replace(contact, start_gap_m=gaps[0], goal_gap_m=gaps[1])
     finally:
         pb.disconnect(client)
     for rep in task.decomposition:

@@ -14,6 +14,7 @@ have to copy; the planner's own checks still find every contact.
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 
@@ -35,12 +36,14 @@ _TOUCH_M = 1e-5
 @dataclass(frozen=True)
 class ClearanceEstimate:
     """The tightest clearance (m) and where it was found: the index of the demonstrated pose (or -1 for the
-    start, -2 for the goal) and the free spans there (m)."""
+    start, -2 for the goal) and the free spans there (m); ``end_gaps_m`` is the gap at each of the start and
+    goal poses given (None for one not given)."""
 
     clearance_m: float
     at_index: int
     spans_m: tuple
     n_probed: int
+    end_gaps_m: tuple = ()
 
     def as_dict(self) -> dict:
         return {"clearance_mm": round(self.clearance_m * 1000, 4), "at_index": self.at_index,
@@ -76,7 +79,7 @@ def _spans(scene: Scene, T: np.ndarray, axes: np.ndarray, cap_m: float) -> np.nd
 def tightest_clearance(scene: Scene, T_ref_path: np.ndarray, T_ref_ends=(), cap_m: float = 0.02,
                        n_probe: int = 12) -> ClearanceEstimate:
     """The tightest clearance along a demonstrated path ``T_ref_path`` (N, 4, 4, reference frame) in
-    ``scene``, and at most the gap at each pose of ``T_ref_ends`` (start and goal).
+    ``scene``, and at most the gap at each pose of ``T_ref_ends`` (start and goal; None where not known).
 
     The ``n_probe`` free poses nearest the scene are probed and their median taken (poses in contact are skipped: demonstrations
     graze the walls); ``cap_m`` bounds a span's half (a pose in the open gives ``cap_m``)."""
@@ -97,16 +100,17 @@ def tightest_clearance(scene: Scene, T_ref_path: np.ndarray, T_ref_ends=(), cap_
         best = ClearanceEstimate(per[k], int(order[k]), tuple(float(s) for s in spans_at[k]), len(order))
     else:
         best = ClearanceEstimate(cap_m, -3, (), 0)
-    for k, T_ref in enumerate(T_ref_ends):
-        g = pose_gap_m(scene, T_world_ref @ T_ref, 2 * cap_m)
-        if g < best.clearance_m:
+    end_gaps = tuple(None if T is None else pose_gap_m(scene, T_world_ref @ T, 2 * cap_m) for T in T_ref_ends)
+    for k, g in enumerate(end_gaps):
+        if g is not None and g < best.clearance_m:
             best = ClearanceEstimate(g, -1 - k, (), best.n_probed)
+    best = dataclasses.replace(best, end_gaps_m=end_gaps)
     if best.clearance_m < MIN_CLEARANCE_M:
         log.warning("the object is %.2f mm from the scene at the %s; the check resolution is floored at a "
                     "clearance of %.2f mm", best.clearance_m * 1000,
                     {-1: "start", -2: "goal"}.get(best.at_index, f"demonstrated pose {best.at_index}"),
                     MIN_CLEARANCE_M * 1000)
-        best = ClearanceEstimate(MIN_CLEARANCE_M, best.at_index, best.spans_m, best.n_probed)
+        best = dataclasses.replace(best, clearance_m=MIN_CLEARANCE_M)
     return best
 
 
@@ -120,8 +124,6 @@ class DemoContact:
     max_penetration_m: float
     n_poses: int
     misplaced: bool = False
-    start_gap_m: float | None = None  # the task's start and goal: their distance to the geometry
-    goal_gap_m: float | None = None
 
     def as_dict(self) -> dict:
         return {"colliding_share": round(self.colliding_share, 4),
