@@ -335,9 +335,9 @@ def measure_grasp(take: Take, moving_body: str, hand_body: str, T_body_object: n
     if both.sum() < 10:
         raise DemonstrationError(f"{src}: the hand body {hand_body!r} and {moving_body!r} are tracked together "
                                  f"in {int(both.sum())} frames of the demonstration; at least 10 are needed")
-    Th = np.array([pose_from_pq(p, q) for p, q in zip(hand.positions_m[:n][both], hand.quaternions_xyzw[:n][both])])
-    To = np.array([pose_from_pq(p, q) for p, q in zip(mov.positions_m[:n][both], mov.quaternions_xyzw[:n][both])])
-    rel = np.einsum("nij,njk->nik", np.linalg.inv(Th @ np.asarray(T_hand_tool)), To @ np.asarray(T_body_object))
+    Th = pose_from_pq(hand.positions_m[:n][both], hand.quaternions_xyzw[:n][both])
+    To = pose_from_pq(mov.positions_m[:n][both], mov.quaternions_xyzw[:n][both])
+    rel = inv_pose(Th @ np.asarray(T_hand_tool)) @ To @ np.asarray(T_body_object)
     spread = np.linalg.norm(rel[:, :3, 3] - np.median(rel[:, :3, 3], axis=0), axis=1)
     if np.median(spread) > 0.005:
         log.warning("%s: the object moves in the hand by %.1f mm (median): the grasp is its mean pose", src,

@@ -17,7 +17,7 @@ import numpy as np
 
 from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_json, atomic_write_npz
-from mocap_io.transforms import wrap_near, wrap_to_pi
+from mocap_io.transforms import inv_pose, wrap_near, wrap_to_pi
 from robots.kinematics import IKConfig
 from tasks import build_scene
 from tasks.reach import start_goal_configurations
@@ -69,7 +69,7 @@ def settled_task(task, scene):
                                 f"free [{what}] in the task file")
         if moved > 0:
             log.info("%s: the %s pose touched the scene; moved %.2f mm out of it", task.name, what, moved * 1000)
-            changes[f"T_ref_{what}"] = np.linalg.inv(task.T_world_ref) @ T_new
+            changes[f"T_ref_{what}"] = inv_pose(task.T_world_ref) @ T_new
     if not changes:
         return task
     out = dataclasses.replace(task, **changes)

@@ -25,7 +25,6 @@ from mocap_io.atomic import umask_mode
 from mocap_io.transforms import matrix_to_quat
 from pipeline.bullet import pb
 from tasks import build_scene
-from tasks.scene import moving_body_geometry, reference_body_geometry
 from .exploration import ExplorationConfig, exploration_scales, explore_pose
 from .learning import LearnedConstraints, learned_clearance_m
 
@@ -51,7 +50,7 @@ def _mesh(pieces, T_world_body: np.ndarray | None = None):
 
 
 def _log_scene(rec: rr.RecordingStream, task) -> None:
-    V, F = _mesh(reference_body_geometry(task).pieces, task.T_world_refbody)
+    V, F = _mesh(task.reference.pieces, task.T_world_refbody)
     rec.log("world/reference", rr.Mesh3D(vertex_positions=V, triangle_indices=F, albedo_factor=[150, 150, 160]),
             static=True)
     for o in task.obstacles:
@@ -106,7 +105,7 @@ def _log_motion(rec: rr.RecordingStream, task, planned_T, executed) -> None:
     if executed is None:
         return
     times, T = executed
-    V, F = _mesh(moving_body_geometry(task).pieces)
+    V, F = _mesh(task.moving.pieces)
     rec.log("execution/object", rr.Mesh3D(vertex_positions=V, triangle_indices=F, albedo_factor=[90, 90, 95]),
             static=True)
     for t, Tk in zip(times, T):

@@ -13,17 +13,9 @@ from robots.collision import PyBulletArmChecker
 from .geometry import Body, create_body
 from .task import Task
 
-__all__ = ["Scene", "build_scene", "moving_body_geometry", "reference_body_geometry", "object_radius"]
+__all__ = ["Scene", "build_scene", "object_radius"]
 
 log = logging.getLogger(__name__)
-
-
-def moving_body_geometry(task: Task) -> Body:
-    return task.moving
-
-
-def reference_body_geometry(task: Task) -> Body:
-    return task.reference
 
 
 def object_radius(task: Task) -> float:
