@@ -132,8 +132,10 @@ def _pose(t: _Table | None) -> np.ndarray | None:
     return make_pose(R, p)
 
 
-def _sub_pose(t: _Table, key: str, required: bool = False) -> np.ndarray | None:
-    return _pose(t.sub(key, required))
+def _sub_pose(t: _Table, key: str, required: bool = False, identity: bool = False) -> np.ndarray | None:
+    """The pose table ``key`` of ``t``; when it is not given, None (or the identity with ``identity``)."""
+    T = _pose(t.sub(key, required))
+    return np.eye(4) if T is None and identity else T
 
 
 def _geometry(t: _Table, file: Path, default_name: str, mass: bool) -> tuple[Body, object]:
@@ -226,10 +228,10 @@ def _demo(t: _Table | None, file: Path, stack: tuple) -> tuple[DemoSpec | None, 
         raise t.err("file", f"demonstration {path} does not exist")
     spec = DemoSpec(path=path, moving_body=t.get("moving_body", str, required=True),
                     reference_body=t.get("reference_body", str, required=True),
-                    T_body_object=_sub_pose(t, "T_body_object") if t.has("T_body_object") else np.eye(4),
-                    T_body_reference=_sub_pose(t, "T_body_reference") if t.has("T_body_reference") else np.eye(4),
+                    T_body_object=_sub_pose(t, "T_body_object", identity=True),
+                    T_body_reference=_sub_pose(t, "T_body_reference", identity=True),
                     hand_body=t.get("hand_body", str),
-                    T_hand_tool=_sub_pose(t, "T_hand_tool") if t.has("T_hand_tool") else np.eye(4))
+                    T_hand_tool=_sub_pose(t, "T_hand_tool", identity=True))
     t.done()
     return spec, None
 
@@ -249,7 +251,7 @@ def _robot(t: _Table) -> RobotPlacement:
     name = t.get("name", str, "pr2")
     if name not in ROBOTS:
         raise t.err("name", f"unknown robot {name!r}; robots: {', '.join(ROBOTS)}")
-    T = _sub_pose(t, "base") if t.has("base") else np.eye(4)
+    T = _sub_pose(t, "base", identity=True)
     torso = t.get("torso_height_m", float, 0.2)
     if not 0.0 <= torso <= 0.31:
         raise t.err("torso_height_m", f"{torso} m is outside the PR2's 0..0.31 m")
@@ -284,7 +286,7 @@ def load_task_file(path: Path | str, _stack: tuple = ()) -> Task:
     robot = _robot(root.sub("robot") or _Table({}, file, "robot"))
     ref_t = root.sub("reference", required=True)
     T_world_refbody = _sub_pose(ref_t, "pose", required=True)
-    T_refbody_ref = _sub_pose(ref_t, "frame") if ref_t.has("frame") else np.eye(4)
+    T_refbody_ref = _sub_pose(ref_t, "frame", identity=True)
     reference, rep_ref = _geometry(ref_t, file, "reference", mass=False)
     ref_t.done()
     mov_t = root.sub("moving", required=True)
