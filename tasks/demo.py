@@ -264,9 +264,10 @@ def _collision_episodes(task, path: np.ndarray, t: np.ndarray, engaged_spans, dp
     for a moment (added to ``dp`` in place). Returns the episodes (for the truth file) and their frames."""
     n = len(path)
     episodes, pushed = [], []
-    axis = passage_exit(task).axis
+    passage = passage_exit(task)
+    axis = passage.axis
     for (a, b) in engaged_spans:
-        inside = [i for i in range(a, b) if not passage_exit(task).is_free(path[i])]
+        inside = [i for i in range(a, b) if not passage.is_free(path[i])]
         if (a, b) != engaged_spans[-1] or len(inside) < 10:
             continue
         lo_i, hi_i = int(0.15 * len(inside)), int(0.85 * len(inside))
@@ -294,7 +295,8 @@ def _collision_episodes(task, path: np.ndarray, t: np.ndarray, engaged_spans, dp
 def _wobble(task, path: np.ndarray, t: np.ndarray, dr: np.ndarray, cfg: DemoConfig, rng: np.random.Generator) -> None:
     """A carried object sways slowly about every axis while the hand moves it, growing with the distance
     beyond the passage mouth (none inside the passage or at rest); added to ``dr`` in place."""
-    beyond = passage_exit(task).free_side * (path[:, passage_exit(task).axis, 3] - passage_exit(task).value_m)
+    passage = passage_exit(task)
+    beyond = passage.free_side * (path[:, passage.axis, 3] - passage.value_m)
     near = np.clip(beyond / cfg.wobble_distance_m, 0.0, 1.0)
     speed = np.r_[0.0, np.linalg.norm(np.diff(path[:, :3, 3], axis=0), axis=1)] * cfg.rate_hz
     w = int(0.5 * cfg.rate_hz)
@@ -386,13 +388,14 @@ def synthesize_demo(task_name: str, seed: int, cfg: DemoConfig = DemoConfig()) -
     T_ref_obj_true[:, :3, 3] = path[:, :3, 3] + dp  # translation offsets in the reference frame
     take, T_lab_refbody, gaps = _mocap_take(task, task_name, T_ref_obj_true, t, pushed, cfg, rng)
     # ---- ground truth
-    free = passage_exit(task).is_free(path)
+    passage = passage_exit(task)
+    free = passage.is_free(path)
     flips = np.flatnonzero(free[1:] != free[:-1])
     if len(flips) != 1:
         raise RuntimeError(f"{task_name}: the noiseless path crosses the passage mouth {len(flips)} times")
     truth = {
         "task": task_name, "seed": int(seed), "rate_hz": cfg.rate_hz, "passage_time_s": float(t[flips[0]] + dt / 2),
-        "passage": {"axis": passage_exit(task).axis, "value_m": passage_exit(task).value_m, "free_side": passage_exit(task).free_side,
+        "passage": {"axis": passage.axis, "value_m": passage.value_m, "free_side": passage.free_side,
                     "crossing": "leaves" if free[-1] else "enters"},
         "moving_body": task.mocap_moving_name, "reference_body": task.mocap_reference_name,
         "T_mocapZup_refbody": T_lab_refbody.tolist(), "T_refbody_ref": task.T_refbody_ref.tolist(),
