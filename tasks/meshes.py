@@ -282,11 +282,11 @@ def _hull_mesh(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _convex_pieces(parts: list[trimesh.Trimesh], max_deviation_m: float, where: str
                    ) -> tuple[list[np.ndarray], DecompositionReport]:
     t0 = time.perf_counter()
-    if all(_is_convex(g) for g in parts):
-        pieces = [np.asarray(g.vertices, dtype=float) for g in parts]
-        return pieces, DecompositionReport(where, "as-given", len(pieces), 0.0, 0.0, seconds=time.perf_counter() - t0)
-    convex = [np.asarray(g.vertices, dtype=float) for g in parts if _is_convex(g)]
-    concave = [g for g in parts if not _is_convex(g)]
+    flags = [_is_convex(g) for g in parts]  # each a convex hull: once a part
+    convex = [np.asarray(g.vertices, dtype=float) for g, f in zip(parts, flags) if f]
+    if all(flags):
+        return convex, DecompositionReport(where, "as-given", len(convex), 0.0, 0.0, seconds=time.perf_counter() - t0)
+    concave = [g for g, f in zip(parts, flags) if not f]
     best = None
     for thr in COACD_THRESHOLDS:
         pieces, cached = list(convex), True
