@@ -339,7 +339,9 @@ def ring_off_rod(out: Path, seed: int = 11) -> Path:
     _write_mesh(ring, out / "disc.stl")
     rate = 150.0
     path = _ring_path(rate, rng)
-    T_lab_ref = make_pose(Rotation.from_euler("z", -64, degrees=True).as_matrix(), [-0.55, 2.04, 1.12])
+    # the mount stands as in the task file (the rod level, gravity as recorded), turned about the vertical
+    T_lab_ref = make_pose(Rotation.from_euler("z", -64, degrees=True).as_matrix()
+                          @ Rotation.from_euler("x", 90, degrees=True).as_matrix(), [-0.55, 2.04, 1.12])
     T_obj, ok_obj, T_ref, ok_ref = _track(T_lab_ref, path, rate, rng, 5, 0.1)
     atomic_write_text(out / "take_6D.tsv", _qualisys_tsv(rate, {"disc": (T_obj, ok_obj),
                                                                 "rod_mount": (T_ref, ok_ref)}))
