@@ -81,11 +81,16 @@ def trial_plan(cfg: BenchmarkConfig, extra: dict | None = None) -> list[tuple[st
 
 
 def read_trials(out_dir: Path) -> pd.DataFrame:
+    """The trials table in ``out_dir`` (empty if there is none yet). Safe while a benchmark is writing it:
+    the file is read in one piece first, since pyarrow's dataset reader takes the size from one ``stat``
+    and the bytes from a later ``open``, which straddle an atomic replace."""
     f = Path(out_dir) / TRIALS_FILE
-    if not f.exists():
+    try:
+        data = f.read_bytes()
+    except FileNotFoundError:
         return pd.DataFrame()
     try:
-        return pd.read_parquet(f)
+        return pd.read_parquet(io.BytesIO(data))
     except Exception as e:  # a foreign or damaged file: never overwrite it silently
         raise PipelineError(f"{f}: cannot be read as the benchmark's trials table ({e}); move it away or pick "
                             "another --out") from e

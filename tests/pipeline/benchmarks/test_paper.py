@@ -9,8 +9,9 @@ import sys
 import time
 from pathlib import Path
 
-import pandas as pd
 import pytest
+
+from pipeline.benchmarks.paper import read_trials
 
 ROOT = Path(__file__).resolve().parents[3]
 LEARNED = ROOT / "results" / "learned"
@@ -43,7 +44,7 @@ def test_tiny_benchmark_on_a_local_cluster(tmp_path):
     assert st[("cbirrt", 0)] == st[("cbirrt", 1)] == "not_applicable"
     assert st[("cbirrt-guiding-pose", 0)] == "success"
     assert set(df["commit"]) and df["worker"].str.startswith("tcp://").all()
-    on_disk = pd.read_parquet(tmp_path / "trials.parquet")
+    on_disk = read_trials(tmp_path)
     assert len(on_disk) == 4
     files = write_reports(df, tmp_path)
     t1 = Path(files["table1"]).read_text()
@@ -54,11 +55,10 @@ def test_tiny_benchmark_on_a_local_cluster(tmp_path):
 def test_resume_after_a_kill_loses_nothing_and_duplicates_nothing(tmp_path):
     args = SCRIPT + TINY + ["--methods", "cbirrt-guiding-pose", "--trials", "3", "--workers", "1", "--out", str(tmp_path)]
     p = subprocess.Popen(args, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    f = tmp_path / "trials.parquet"
     t0 = time.time()
     try:
         while time.time() - t0 < 240:
-            if f.exists() and len(pd.read_parquet(f)) >= 1:
+            if len(read_trials(tmp_path)) >= 1:
                 break
             if p.poll() is not None:
                 break
@@ -66,12 +66,12 @@ def test_resume_after_a_kill_loses_nothing_and_duplicates_nothing(tmp_path):
     finally:
         os.killpg(p.pid, signal.SIGKILL)  # the script, its LocalCluster and its workers
         p.wait()
-    first = pd.read_parquet(f)
+    first = read_trials(tmp_path)
     assert 1 <= len(first) < 3, "the kill should land between trials"
     r = subprocess.run(args, env=_env(), capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     assert f"{len(first)} trials already in" in r.stdout
-    df = pd.read_parquet(f)
+    df = read_trials(tmp_path)
     assert sorted(_keys(df)) == [("retrieve_cup", "cbirrt-guiding-pose", s) for s in range(3)]
     kept = df.merge(first[["task", "method", "seed", "wall_s"]], on=["task", "method", "seed"], suffixes=("", "_before"))
     assert len(kept) == len(first) and (kept["wall_s"] == kept["wall_s_before"]).all()  # not rerun
@@ -124,7 +124,7 @@ def test_runs_through_a_running_scheduler(tmp_path):
         r = subprocess.run(args, env=env, capture_output=True, text=True, timeout=600)
         assert r.returncode == 0, r.stderr[-2000:]
         assert f"at {addr}" in r.stdout
-        df = pd.read_parquet(tmp_path / "trials.parquet")
+        df = read_trials(tmp_path)
         assert sorted(df["method"]) == ["cbirrt", "cbirrt-guiding-pose"]
         assert df["worker"].str.startswith("tcp://127.0.0.1").all()
 
@@ -151,11 +151,10 @@ def test_a_worker_killed_in_a_trial_loses_nothing_and_duplicates_nothing(tmp_pat
         args = SCRIPT + TINY + ["--methods", "cbirrt-guiding-pose", "--trials", "6", "--scheduler", addr,
                                 "--out", str(tmp_path)]
         bench = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        f = tmp_path / "trials.parquet"
         t0 = time.time()
         killed = None
         while time.time() - t0 < 240 and killed is None and bench.poll() is None:
-            if f.exists() and len(pd.read_parquet(f)) >= 1:  # trials are running on both workers now
+            if len(read_trials(tmp_path)) >= 1:  # trials are running on both workers now
                 # the worker processes: the nannies' spawned children (not their resource trackers)
                 workers = [c for c in psutil.Process(worker_cmd.pid).children(recursive=True)
                            if "spawn_main" in " ".join(c.cmdline())]
@@ -166,7 +165,7 @@ def test_a_worker_killed_in_a_trial_loses_nothing_and_duplicates_nothing(tmp_pat
         out, err = bench.communicate(timeout=600)
         assert killed is not None, "the benchmark ended before a worker could be killed"
         assert bench.returncode == 0, err[-2000:]
-        df = pd.read_parquet(f)
+        df = read_trials(tmp_path)
         assert sorted(_keys(df)) == [("retrieve_cup", "cbirrt-guiding-pose", s) for s in range(6)]
         assert (df["status"] == "success").all()
 
@@ -178,5 +177,5 @@ def test_the_benchmark_takes_a_task_file(tmp_path):
     code = main(["--tasks", str(peg), "--methods", "cbirrt-guiding-pose", "--trials", "2", "--timeout-s", "30",
                  "--workers", "1", "--out", str(tmp_path)])
     assert code == 0
-    df = pd.read_parquet(tmp_path / "trials.parquet")
+    df = read_trials(tmp_path)
     assert sorted(df["task"]) == ["peg_in_hole", "peg_in_hole"] and (df["status"] == "success").all()
