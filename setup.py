@@ -56,6 +56,7 @@ setup(
             "lfd-export-tsr = pipeline.cli.export_tsr:main",
             "lfd-show = pipeline.cli.show_task:main",
             "lfd-new-task = pipeline.cli.new_task:main",
+            "lfd-place-robot = pipeline.cli.place_robot:main",
             "lfd-make-demos = pipeline.cli.make_demos:main",
             "lfd-collision-pairs = pipeline.cli.collision_pairs:main",
             "lfd-benchmark = pipeline.benchmarks.cli.benchmark:main",

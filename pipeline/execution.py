@@ -1,4 +1,4 @@
-"""Run a retimed trajectory on the simulated PR2 in PyBullet physics (the stand-in for the paper's
+"""Run a retimed trajectory on the simulated robot in PyBullet physics (the stand-in for the paper's
 Section 5.4 robot runs), monitor it, and record the video.
 
 The world steps at ``physics_hz`` with gravity; the right arm follows the trajectory in position control
@@ -183,7 +183,7 @@ def _setup(task, traj: Trajectory, cfg: ExecConfig, c: int) -> _Rig:
     # the constraint's parent frame is relative to the tool link's centre of mass frame
     st = pb.getLinkState(robot.body, robot.tool_link, computeForwardKinematics=1, physicsClientId=c)
     T_w_com, T_w_link = pose_from_pq(st[0], st[1]), pose_from_pq(st[4], st[5])
-    p, q = pq_from_pose(np.linalg.inv(T_w_com) @ T_w_link @ T_tool_obj)
+    p, q = pq_from_pose(np.linalg.inv(T_w_com) @ T_w_link @ robot.T_link_tool @ T_tool_obj)
     cid = pb.createConstraint(robot.body, robot.tool_link, moving, -1, pb.JOINT_FIXED, [0, 0, 0],
                               parentFramePosition=p.tolist(), childFramePosition=[0, 0, 0],
                               parentFrameOrientation=q.tolist(), childFrameOrientation=[0, 0, 0, 1],
@@ -191,9 +191,11 @@ def _setup(task, traj: Trajectory, cfg: ExecConfig, c: int) -> _Rig:
     pb.changeConstraint(cid, maxForce=cfg.grasp_max_force_n, physicsClientId=c)
     held = _hold_other_joints(robot, set(robot.arm_joints))
     arm_links = set(scene.checker.arm_links)
-    # the real PR2's arms are counterbalanced by springs: compensate the arm links' weight (not the
-    # object's) with an upward force at each link's centre of mass
-    comp = [(j, pb.getDynamicsInfo(robot.body, j, physicsClientId=c)[0] * 9.81) for j in sorted(arm_links)]
+    # the real PR2's arms are counterbalanced by springs, the Panda's controller compensates gravity
+    # ([execution] counterbalance): the arm links' weight (not the object's) is cancelled with an upward
+    # force at each link's centre of mass
+    comp = ([(j, pb.getDynamicsInfo(robot.body, j, physicsClientId=c)[0] * 9.81) for j in sorted(arm_links)]
+            if robot.spec.counterbalance else [])
     return _Rig(scene, cid, held, [(j, f) for j, f in comp if f > 0], arm_links, set(scene.env), T_obj0, T_tool_obj)
 
 
@@ -202,11 +204,11 @@ def _release(task, rig: _Rig) -> None:
     not planned wider)."""
     robot, c = rig.scene.robot, rig.scene.robot.client
     pb.removeConstraint(rig.cid, physicsClientId=c)
-    a_open = robot.finger_angle_for_opening(task.gripper_opening_m + 0.006)
-    fj = [robot.joint_index[nm] for nm in ("r_gripper_l_finger_joint", "r_gripper_r_finger_joint")
-          if nm in robot.joint_index]
-    pb.setJointMotorControlArray(robot.body, fj, pb.POSITION_CONTROL, targetPositions=[a_open] * len(fj),
-                                 forces=[50.0] * len(fj), physicsClientId=c)
+    fj = robot.gripper_joints
+    if fj:
+        a_open = robot.gripper_values(task.gripper_opening_m + 0.006)
+        pb.setJointMotorControlArray(robot.body, fj, pb.POSITION_CONTROL, targetPositions=list(a_open),
+                                     forces=[50.0] * len(fj), physicsClientId=c)
 
 
 def _control_step(rig: _Rig, cfg: ExecConfig, q_cmd, qd_cmd) -> None:

@@ -1,16 +1,12 @@
-"""Collision checking for "right-arm configuration + attached object" (PyBullet behind a Protocol).
+"""Collision checking for "arm configuration + attached object" (PyBullet behind a Protocol).
 
 One ``performCollisionDetection`` plus filtered ``getContactPoints`` per check. Pairs that cannot matter
 are filtered once at construction: links that never move relative to each other, adjacent links, and
-self-collision pairs that sampling shows never (or always, i.e. overlapping hulls) collide. The
-upper-arm/forearm convex hulls overlap in many elbow-bent poses although the real links cannot touch
-(the elbow joint limit prevents it), and the forearm's hull spans the wrist so that it meets the finger
-links near the wrist-flex limit (-2.09 rad), where the real fingers stay clear: those pairs are disabled
-deliberately (see ``DELIBERATE_DISABLED``).
+self-collision pairs that sampling shows never (or always) collide. The pairs are found per robot file by
+sampling and cached (``robots/data/<robot>_self_collision_pairs.json`` for the built-in robots).
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import os
@@ -23,7 +19,7 @@ import numpy as np
 from pipeline.bullet import pb
 from mocap_io.transforms import pq_from_pose
 from pipeline.paths import user_cache_dir
-from .pr2 import PR2, R_ARM_JOINTS, R_GRIPPER_LINKS, pr2_urdf_path
+from .robot import Robot
 
 __all__ = ["CollisionChecker", "Contact", "PyBulletArmChecker", "self_collision_pairs", "DELIBERATE_DISABLED"]
 
@@ -34,7 +30,12 @@ DELIBERATE_DISABLED = [("r_upper_arm_link", "r_forearm_link"), ("r_upper_arm_lin
                        ("r_upper_arm_link", "r_elbow_flex_link"), ("r_upper_arm_roll_link", "r_elbow_flex_link"),
                        ("r_forearm_link", "r_gripper_l_finger_link"), ("r_forearm_link", "r_gripper_r_finger_link"),
                        ("r_forearm_link", "r_gripper_l_finger_tip_link"), ("r_forearm_link", "r_gripper_r_finger_tip_link")]
-_DATA = Path(__file__).parent / "data" / "pr2_self_collision_pairs.json"
+DATA_DIR = Path(__file__).parent / "data"
+
+
+def pairs_data_file(robot_name: str) -> Path:
+    """The package data file of a built-in robot's sampled self-collision pairs."""
+    return DATA_DIR / f"{robot_name}_self_collision_pairs.json"
 
 
 @runtime_checkable
@@ -54,9 +55,9 @@ class Contact:
     position: tuple
 
 
-def _arm_links(robot: PR2) -> list[int]:
-    """Links moved by the right arm joints (everything distal to r_shoulder_pan_joint)."""
-    first = robot.joint_index[R_ARM_JOINTS[0]]
+def _arm_links(robot: Robot) -> list[int]:
+    """Links moved by the arm joints (everything distal to the first arm joint)."""
+    first = robot.arm_joints[0]
     out = []
     for j in range(pb.getNumJoints(robot.body, physicsClientId=robot.client)):
         k = j
@@ -68,7 +69,7 @@ def _arm_links(robot: PR2) -> list[int]:
     return out
 
 
-def _collision_links(robot: PR2) -> list[int]:
+def _collision_links(robot: Robot) -> list[int]:
     out = []
     for j in [-1] + list(range(pb.getNumJoints(robot.body, physicsClientId=robot.client))):
         if pb.getCollisionShapeData(robot.body, j, physicsClientId=robot.client):
@@ -76,20 +77,19 @@ def _collision_links(robot: PR2) -> list[int]:
     return out
 
 
-def _urdf_hash() -> str:
-    return hashlib.sha256(pr2_urdf_path().read_bytes()).hexdigest()[:16]
-
-
-def self_collision_pairs(robot: PR2, n_samples: int = 3000, seed: int = 0, recompute: bool = False) -> dict:
-    """Right-arm self-collision pairs to check, found once by sampling and cached.
+def self_collision_pairs(robot: Robot, n_samples: int = 3000, seed: int = 0, recompute: bool = False) -> dict:
+    """Arm self-collision pairs to check, found once by sampling and cached.
 
     Returns ``{"check": [[link_a, link_b], ...], "disabled": {...reason: pairs}}`` by link name. The cache
-    is the package data file when its URDF hash matches, else ``$XDG_CACHE_HOME/lfd_pr2/``.
+    is the package data file when its key (the robot file's digest) matches, else
+    ``$XDG_CACHE_HOME/lfd_pr2/``. The held joints that a task may set (``[collision] sample_fixed``) are
+    sampled over their limits too.
     """
-    key = {"urdf_sha256_16": _urdf_hash(), "n_samples": n_samples, "seed": seed}
-    user = user_cache_dir("pr2_self_collision_pairs.json")
+    spec = robot.spec
+    key = {"robot_digest": spec.digest, "n_samples": n_samples, "seed": seed}
+    user = user_cache_dir(f"{spec.name}_{spec.digest}_self_collision_pairs.json")
     if not recompute:
-        for f in (_DATA, user):
+        for f in (pairs_data_file(spec.name), user):
             try:
                 d = json.loads(f.read_text())
                 if d.get("key") == key:
@@ -106,10 +106,11 @@ def self_collision_pairs(robot: PR2, n_samples: int = 3000, seed: int = 0, recom
     rng = np.random.default_rng(seed)
     counts = {p: 0 for p in pairs}
     q0 = robot.get_arm()
-    torso0 = robot.torso_height_m
+    vary = {n: pb.getJointInfo(body, robot.joint_index[n], physicsClientId=c)[8:10] for n in spec.sample_fixed}
     for _ in range(n_samples):
-        robot.set_arm(robot.chain.random_q(rng))
-        robot.set_joint("torso_lift_joint", rng.uniform(0.0, 0.31))
+        robot.set_arm(robot.kin.random_q(rng))
+        for n, (lo, hi) in vary.items():
+            robot.set_joint(n, rng.uniform(lo, hi))
         pb.performCollisionDetection(physicsClientId=c)
         hit = set()
         for cp in pb.getContactPoints(body, body, physicsClientId=c):
@@ -120,7 +121,8 @@ def self_collision_pairs(robot: PR2, n_samples: int = 3000, seed: int = 0, recom
             if p in counts:
                 counts[p] += 1
     robot.set_arm(q0)
-    robot.set_joint("torso_lift_joint", torso0)
+    for n in vary:
+        robot.set_joint(n, robot.fixed.get(n, 0.0))
     deliberate = {tuple(sorted(p)) for p in DELIBERATE_DISABLED}
     check, never, always, adj, delib = [], [], [], [], []
     for (a, b), n in counts.items():
@@ -152,14 +154,14 @@ def self_collision_pairs(robot: PR2, n_samples: int = 3000, seed: int = 0, recom
 class PyBulletArmChecker:
     """Arm + attached object collision checker in one PyBullet client.
 
-    Checks: right-arm self-collision (sampled pair list), robot vs environment bodies, attached object vs
+    Checks: arm self-collision (sampled pair list), robot vs environment bodies, attached object vs
     environment, attached object vs robot except the gripper links that hold it. ``penetration_tol_m``:
     contacts shallower than this count as touching, not colliding. Only arm links can change collision
     status (the rest of the robot and the scene are static), so robot-environment pairs are filtered to
     those of arm links.
     """
 
-    def __init__(self, robot: PR2, env_bodies: Sequence[int], attached_body: int | None = None,
+    def __init__(self, robot: Robot, env_bodies: Sequence[int], attached_body: int | None = None,
                  T_tool_object: np.ndarray | None = None, penetration_tol_m: float = 1e-4,
                  pairs: dict | None = None, names: dict | None = None):
         self.robot = robot
@@ -190,7 +192,7 @@ class PyBulletArmChecker:
             for j in static:
                 pb.setCollisionFilterPair(body, e, j, -1, 0, physicsClientId=c)
         if self.attached is not None:
-            grip = {idx[n] for n in R_GRIPPER_LINKS if n in idx} | {idx["r_wrist_roll_link"]}
+            grip = {idx[n] for n in (robot.spec.gripper.links if robot.spec.gripper else ())} | {robot.tool_link}
             for j in grip:
                 pb.setCollisionFilterPair(body, self.attached, j, -1, 0, physicsClientId=c)
             pb.changeDynamics(self.attached, -1, mass=max(pb.getDynamicsInfo(self.attached, -1, physicsClientId=c)[0], 0.1),
@@ -206,10 +208,10 @@ class PyBulletArmChecker:
         self.robot.set_arm(q)
         if self.attached is not None:
             if self._grasp is None or self._grasp[0] is not self.T_tool_object:
-                gp, gq = pq_from_pose(self.T_tool_object)
+                gp, gq = pq_from_pose(self.robot.T_link_tool @ self.T_tool_object)
                 self._grasp = (self.T_tool_object, gp.tolist(), gq.tolist())
             st = pb.getLinkState(self.robot.body, self.robot.tool_link, computeForwardKinematics=1,
-                                 physicsClientId=self.client)
+                                 physicsClientId=self.client)  # the tool link; the grasp is in its frame
             p, quat = pb.multiplyTransforms(st[4], st[5], self._grasp[1], self._grasp[2], physicsClientId=self.client)
             pb.resetBasePositionAndOrientation(self.attached, p, quat, physicsClientId=self.client)
 
@@ -274,8 +276,14 @@ class PyBulletArmChecker:
 
     def _name(self, body: int, link: int) -> str:
         if body == self.robot.body:
-            return f"pr2/{self.robot.link_name.get(link, link)}"
+            return f"{self.robot.name}/{self.robot.link_name.get(link, link)}"
         if body == self.attached:
             return "attached"
         n = self.names.get(body) or pb.getBodyInfo(body, physicsClientId=self.client)[1].decode() or f"body{body}"
         return n if link < 0 else f"{n}/{link}"
+
+
+def collision_urdf(spec) -> Path:
+    """The URDF that collision checking loads for robot ``spec``: its own, or (once the sampled pairs name
+    links whose convex hulls overlap falsely) a copy with those links' meshes decomposed."""
+    return spec.urdf

@@ -1,48 +1,35 @@
-"""Serial-chain kinematics in numpy, parsed from a URDF: FK, geometric Jacobian, damped-least-squares IK.
+"""Arm kinematics on Pinocchio: FK, frame Jacobians and damped-least-squares IK of one arm of a URDF.
 
-Independent of PyBullet, so planners and tests can use it (and a tiny analytic robot) freely. The chain
-frame is the URDF's root link (for the PR2, ``base_link``); a fixed value is used for joints that are not
-in the planning group (the PR2's torso lift).
+Pinocchio (``pin`` on PyPI) builds the whole robot from the URDF; the joints that are not the arm's are
+locked at their held values (``buildReducedModel``), so the model is the arm alone, in the frame of the
+URDF's root link. Continuous joints are read as revolute ones (one coordinate, an angle, instead of
+Pinocchio's cos/sin pair) and flagged in :attr:`ArmKinematics.continuous`; the IK wraps them to [-pi, pi].
+
+The IK is damped least squares with joint limits and random restarts (Nakamura & Hanafusa 1986; Wampler
+1986; Buss, "Introduction to inverse kinematics with Jacobian transpose, pseudoinverse and damped least
+squares methods", 2004), with Levenberg-Marquardt damping that grows when a step makes the error worse
+and shrinks when it helps.
 """
 from __future__ import annotations
 
 import logging
-import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
-from pathlib import Path
+import re
+from dataclasses import dataclass
+from typing import Mapping, Sequence
 
 import numpy as np
+import pinocchio as pin
+from scipy.linalg.lapack import dposv as _posv
 
-from mocap_io.transforms import axis_angle_matrices, matrix_to_rotvec, rpy_to_matrix, wrap_to_pi
+from mocap_io.transforms import wrap_to_pi
+from pipeline.errors import ModelError
 
-__all__ = ["JointSpec", "KinematicChain", "IKConfig", "IKResult", "chain_from_urdf", "urdf_root_link"]
+__all__ = ["ArmKinematics", "IKConfig", "IKResult", "revolute_xml"]
 
 log = logging.getLogger(__name__)
 
-
-@dataclass(frozen=True)
-class JointSpec:
-    """One URDF joint on the chain. Limits in radians (revolute) or metres (prismatic)."""
-
-    name: str
-    type: str  # "revolute" | "continuous" | "prismatic" | "fixed"
-    T_parent_joint: np.ndarray  # 4x4 origin
-    axis: np.ndarray  # (3,) unit axis in the joint frame
-    lower: float = -np.inf
-    upper: float = np.inf
-    velocity: float = np.inf
-    effort: float = np.inf
-
-
-def _origin(el) -> np.ndarray:
-    T = np.eye(4)
-    o = el.find("origin")
-    if o is not None:
-        xyz = [float(v) for v in o.get("xyz", "0 0 0").split()]
-        rpy = [float(v) for v in o.get("rpy", "0 0 0").split()]
-        T[:3, :3] = rpy_to_matrix(np.array(rpy))
-        T[:3, 3] = xyz
-    return T
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_W = np.array([1.0, 1.0, 1.0, 0.01, 0.01, 0.01])  # squared error weights: 1 rad of turn ~ 10 cm
 
 
 @dataclass(frozen=True)
@@ -52,14 +39,14 @@ class IKConfig:
 
     pos_tol_m: float = 1e-3
     rot_tol_rad: float = 1e-2
-    max_iters: int = 100
+    max_iters: int = 60
     max_restarts: int = 30
     damping: float = 0.02
-    max_step_rad: float = 0.4
+    max_step_rad: float = 0.8
     inner_pos_tol_m: float = 1e-5  # iterate to this before declaring convergence
     inner_rot_tol_rad: float = 1e-4
     null_gain: float = 0.0  # > 0: pull towards mid-range in the Jacobian's null space (avoids limits)
-    stall_iters: int = 10  # restart when the error shrank by < 2 % over this many iterations
+    stall_iters: int = 5  # restart when the error shrank by < 2 % over this many iterations
 
 
 @dataclass(frozen=True)
@@ -78,121 +65,130 @@ class IKResult:
         return self.q is not None
 
 
-@dataclass
-class KinematicChain:
-    """A serial chain from ``root`` to ``tip``. Active joints are the movable joints in ``active``;
-    other movable joints are held at ``fixed_values`` (e.g. the torso height)."""
+def revolute_xml(urdf_xml: str) -> tuple[str, set[str]]:
+    """The URDF text with every continuous joint made revolute (limits +-4 pi), and the names of those
+    joints. Pinocchio gives a continuous joint two coordinates (cos, sin); one angle keeps q of size dof."""
+    cont = set(re.findall(r'<joint\s+name="([^"]+)"\s+type="continuous"', urdf_xml))
+    cont |= set(re.findall(r'<joint\s+type="continuous"\s+name="([^"]+)"', urdf_xml))
 
-    root: str
-    tip: str
-    joints: list[JointSpec]
-    active: list[str]
-    fixed_values: dict[str, float] = field(default_factory=dict)
+    def fix(m: re.Match) -> str:
+        return m.group(0).replace('type="continuous"', 'type="revolute"')
 
-    def __post_init__(self) -> None:
-        names = [j.name for j in self.joints]
-        for a in self.active:
-            if a not in names:
-                raise ValueError(f"joint {a!r} is not on the chain {self.root} -> {self.tip}")
-        self._active_idx = [names.index(a) for a in self.active]
-        self._compile()
+    out = re.sub(r'<joint\b[^>]*type="continuous"[^>]*>', fix, urdf_xml)
+    return out, cont
 
-    def _compile(self) -> None:
-        """Fold fixed and held joints into constant transforms between active joints."""
-        segs: list[np.ndarray] = []
-        T = np.eye(4)
-        for j in self.joints:
-            T = T @ j.T_parent_joint
-            if j.name in self.active:
-                segs.append(T)
-                T = np.eye(4)
-            elif j.type in ("revolute", "continuous"):
-                R = np.eye(4)
-                R[:3, :3] = axis_angle_matrices(np.asarray(j.axis, dtype=float)[None], np.array([self.fixed_values.get(j.name, 0.0)]))[0]
-                T = T @ R
-            elif j.type == "prismatic":
-                P = np.eye(4)
-                P[:3, 3] = j.axis * self.fixed_values.get(j.name, 0.0)
-                T = T @ P
-        segs.append(T)
-        self._segs = segs
-        act = [self.joints[i] for i in self._active_idx]
-        self._axes = [j.axis for j in act]
-        self._axes_arr = np.array(self._axes).reshape(-1, 3)
-        self._types = [j.type for j in act]
-        self._prismatic = np.array([t == "prismatic" for t in self._types], dtype=bool)
-        a = self._axes_arr
-        Kx = np.zeros((len(a), 3, 3))  # cross-product matrices [a]x and outer products a a^T (Rodrigues)
-        Kx[:, 0, 1], Kx[:, 0, 2], Kx[:, 1, 2] = -a[:, 2], a[:, 1], -a[:, 0]
-        Kx[:, 1, 0], Kx[:, 2, 0], Kx[:, 2, 1] = a[:, 2], -a[:, 1], a[:, 0]
-        self._Kx, self._aaT = Kx, np.einsum("ki,kj->kij", a, a)
-        self._segR = [S[:3, :3].copy() for S in segs]
-        self._segp = [S[:3, 3].copy() for S in segs]
-        self.lower = np.array([j.lower if j.type != "continuous" else -np.pi for j in act])
-        self.upper = np.array([j.upper if j.type != "continuous" else np.pi for j in act])
-        self.continuous = np.array([j.type == "continuous" for j in act])
-        self.velocity_limits = np.array([j.velocity for j in act])
-        self.effort_limits = np.array([j.effort for j in act])
 
+def _dls_step(J: np.ndarray, e: np.ndarray, lam2: float) -> np.ndarray:
+    """The damped least-squares step J^T (J J^T + lam2 I)^-1 e (Cholesky; least squares if singular)."""
+    A = J @ J.T
+    A.flat[::7] += lam2
+    _, x, info = _posv(A, e)
+    return J.T @ (x if info == 0 else np.linalg.lstsq(A, e, rcond=None)[0])
+
+
+class ArmKinematics:
+    """One arm of a URDF on Pinocchio, in the frame of the URDF's root link.
+
+    ``tool_link`` is a link (or frame) of the URDF, ``T_link_tool`` the tool frame in it; ``arm_joints`` the
+    moving joints, root to tip; ``fixed_values`` the values of other joints (the rest are held at 0).
+    Raises :class:`~pipeline.errors.ModelError` naming the frame or joint that is missing or off the chain.
+    Picklable (rebuilt from its arguments), so planners can send it to worker processes.
+    """
+
+    def __init__(self, urdf_xml: str, tool_link: str, arm_joints: Sequence[str],
+                 fixed_values: Mapping[str, float] | None = None, T_link_tool: np.ndarray | None = None,
+                 source: str = "the URDF"):
+        self._args = (urdf_xml, tool_link, list(arm_joints), dict(fixed_values or {}),
+                      None if T_link_tool is None else np.array(T_link_tool, dtype=float), source)
+        self._build(*self._args)
+
+    def __getstate__(self):
+        return self._args
+
+    def __setstate__(self, args):
+        self._args = args
+        self._build(*args)
+
+    def _build(self, urdf_xml, tool_link, arm_joints, fixed_values, T_link_tool, source) -> None:
+        xml, cont = revolute_xml(urdf_xml)
+        try:
+            full = pin.buildModelFromXML(xml)
+        except Exception as exc:  # pinocchio raises its own C++ errors
+            raise ModelError(f"{source}: Pinocchio cannot read it: {exc}") from None
+        if not full.existFrame(tool_link):
+            raise ModelError(f"{source}: no link or frame {tool_link!r} for the tool")
+        for j in list(arm_joints) + list(fixed_values):
+            if not full.existJointName(j):
+                raise ModelError(f"{source}: no joint {j!r}")
+        tool_parent = full.frames[full.getFrameId(tool_link)].parentJoint
+        on_chain = set()
+        k = tool_parent
+        while k > 0:
+            on_chain.add(full.names[k])
+            k = full.parents[k]
+        for j in arm_joints:
+            if j not in on_chain:
+                raise ModelError(f"{source}: joint {j!r} is not on the chain from the root to {tool_link!r}")
+        q_ref = pin.neutral(full)
+        for j, v in fixed_values.items():
+            jid = full.getJointId(j)
+            if full.joints[jid].nq != 1:
+                raise ModelError(f"{source}: joint {j!r} has {full.joints[jid].nq} coordinates; only 1-dof joints can be held")
+            q_ref[full.joints[jid].idx_q] = float(v)
+        keep = set(arm_joints)
+        lock = [j for j in range(1, full.njoints) if full.names[j] not in keep]
+        self.model = pin.buildReducedModel(full, lock, q_ref)
+        self.data = self.model.createData()
+        m = self.model
+        order = [m.getJointId(j) for j in arm_joints]
+        if order != sorted(order) or [m.joints[i].idx_q for i in order] != list(range(len(order))):
+            raise ModelError(f"{source}: the arm joints must be listed from the root to the tool, in the URDF's order")
+        self.joint_ids = order
+        self.names = list(arm_joints)
+        self.tool_frame_id = m.getFrameId(tool_link)
+        self.T_link_tool = np.eye(4) if T_link_tool is None else T_link_tool
+        self._offset = self.T_link_tool[:3, 3].copy()
+        self._has_offset = not np.allclose(self.T_link_tool, np.eye(4))
+        self.continuous = np.array([j in cont for j in arm_joints])
+        lo, hi = np.array(m.lowerPositionLimit), np.array(m.upperPositionLimit)
+        self.lower = np.where(self.continuous, -np.pi, lo)
+        self.upper = np.where(self.continuous, np.pi, hi)
+        self.velocity_limits = np.array(m.velocityLimit, dtype=float)
+        self.effort_limits = np.array(m.effortLimit, dtype=float)
+
+    # ------------------------------------------------------------------ queries
     @property
     def dof(self) -> int:
-        return len(self.active)
-
-    def _joint_rots(self, q: np.ndarray) -> np.ndarray:
-        """(dof, 3, 3) rotations of every joint at q, at once (Rodrigues; prismatic rows unused)."""
-        c, s = np.cos(q), np.sin(q)
-        R = self._aaT * (1.0 - c)[:, None, None] + self._Kx * s[:, None, None]
-        R[:, 0, 0] += c
-        R[:, 1, 1] += c
-        R[:, 2, 2] += c
-        return R
-
-    def _walk(self, q: np.ndarray, keep: bool):
-        R = self._segR[0].copy()
-        p = self._segp[0].copy()
-        Rs = np.empty((self.dof, 3, 3)) if keep else None
-        ps = np.empty((self.dof, 3)) if keep else None
-        Rj = self._joint_rots(np.asarray(q, dtype=float))
-        for k in range(self.dof):
-            if self._types[k] == "prismatic":
-                p = p + R @ (self._axes[k] * q[k])
-            else:
-                R = R @ Rj[k]
-            if keep:
-                Rs[k] = R
-                ps[k] = p
-            p = p + R @ self._segp[k + 1]
-            R = R @ self._segR[k + 1]
-        return R, p, Rs, ps
+        return len(self.names)
 
     def fk(self, q: np.ndarray) -> np.ndarray:
-        """Pose of the tip in the root frame, ``T_root_tip`` (4x4)."""
-        R, p, _, _ = self._walk(q, False)
-        T = np.eye(4)
-        T[:3, :3] = R
-        T[:3, 3] = p
-        return T
+        """``T_root_tool`` (4x4) at configuration ``q``."""
+        m, d = self.model, self.data
+        pin.forwardKinematics(m, d, np.asarray(q, dtype=float))
+        T = pin.updateFramePlacement(m, d, self.tool_frame_id).homogeneous
+        return T @ self.T_link_tool if self._has_offset else T
 
-    def jacobian(self, q: np.ndarray, point_tip: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Geometric Jacobian (6, dof) in the root frame, rows (v; w), of the tip origin or of a point
-        given in tip coordinates. Returns (J, T_root_tip)."""
-        R, p, Rs, ps = self._walk(q, True)
-        T = np.eye(4)
-        T[:3, :3] = R
-        T[:3, 3] = p
-        pt = p if point_tip is None else R @ point_tip + p
-        a = np.einsum("kij,kj->ki", Rs, self._axes_arr)  # joint axes in the root frame
-        d = pt - ps
-        J = np.empty((6, self.dof))
-        J[0] = a[:, 1] * d[:, 2] - a[:, 2] * d[:, 1]
-        J[1] = a[:, 2] * d[:, 0] - a[:, 0] * d[:, 2]
-        J[2] = a[:, 0] * d[:, 1] - a[:, 1] * d[:, 0]
-        J[3:] = a.T
-        pri = self._prismatic
-        if np.any(pri):
-            J[:3, pri] = a[pri].T
-            J[3:, pri] = 0.0
+    def jacobian(self, q: np.ndarray, point_tool: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Geometric Jacobian (6, dof) in the root frame, rows (v; w), of the tool origin or of a point given
+        in tool coordinates. Returns (J, T_root_tool)."""
+        m, d = self.model, self.data
+        J = pin.computeFrameJacobian(m, d, np.asarray(q, dtype=float), self.tool_frame_id, _LWA)
+        T_link = pin.updateFramePlacement(m, d, self.tool_frame_id).homogeneous
+        T = T_link @ self.T_link_tool if self._has_offset else T_link
+        if point_tool is None and not self._has_offset:
+            return J, T
+        p = T[:3, 3] if point_tool is None else T[:3, :3] @ np.asarray(point_tool, dtype=float) + T[:3, 3]
+        r = p - T_link[:3, 3]  # the point from the link origin: v_p = v - r x w
+        w = J[3:]
+        J[0] += r[2] * w[1] - r[1] * w[2]
+        J[1] += r[0] * w[2] - r[2] * w[0]
+        J[2] += r[1] * w[0] - r[0] * w[1]
         return J, T
+
+    def joint_origins(self, q: np.ndarray) -> np.ndarray:
+        """(dof, 3) origins of the arm joints in the root frame."""
+        pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
+        return np.array([self.data.oMi[j].translation for j in self.joint_ids])
 
     def random_q(self, rng: np.random.Generator) -> np.ndarray:
         return rng.uniform(self.lower, self.upper)
@@ -210,91 +206,80 @@ class KinematicChain:
         """6-vector (dp; rotvec) that takes T to T_target, both in the root frame."""
         e = np.empty(6)
         e[:3] = T_target[:3, 3] - T[:3, 3]
-        e[3:] = matrix_to_rotvec(T_target[:3, :3] @ T[:3, :3].T)
+        e[3:] = pin.log3(T_target[:3, :3] @ T[:3, :3].T)
         return e
+
+    # ------------------------------------------------------------------ IK
+    def _error(self, T_target: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """(J, e, cost) at q: the tool Jacobian, the pose error towards ``T_target`` and its weighted square."""
+        J, T = self.jacobian(q)
+        e = np.empty(6)
+        e[:3] = T_target[:3, 3] - T[:3, 3]
+        e[3:] = pin.log3(T_target[:3, :3] @ T[:3, :3].T)
+        return J, e, float(e @ (_W * e))
+
+    def _solve(self, T_target: np.ndarray, q: np.ndarray, cfg: IKConfig) -> tuple[np.ndarray, int]:
+        """One damped-least-squares descent from ``q``, with Levenberg-Marquardt damping; returns (q, iters)."""
+        lam2 = cfg.damping ** 2
+        lo, hi, cont = self.lower, self.upper, self.continuous
+        wrap = bool(cont.any())
+        J, e, cost = self._error(T_target, q)
+        hist = []
+        it = 0
+        while it < cfg.max_iters:
+            it += 1
+            ep, er = np.sqrt(e[:3] @ e[:3]), np.sqrt(e[3:] @ e[3:])
+            if ep < cfg.inner_pos_tol_m and er < cfg.inner_rot_tol_rad:
+                break
+            hist.append(ep + 0.1 * er)
+            if (len(hist) > cfg.stall_iters and hist[-1] > 0.98 * hist[-1 - cfg.stall_iters]
+                    and (ep > cfg.pos_tol_m or er > cfg.rot_tol_rad)):
+                break  # stuck (a joint limit or a local minimum): restart
+            dq = _dls_step(J, e, lam2)
+            blocked = ((q <= lo) & (dq < 0)) | ((q >= hi) & (dq > 0))
+            if blocked.any():  # a joint pushed against its limit: solve again without it (active set)
+                Jf = J.copy()
+                Jf[:, blocked] = 0.0
+                dq = _dls_step(Jf, e, lam2)
+            if cfg.null_gain > 0.0:  # exact null-space projector, so the task error is untouched
+                mid = np.where(cont, q, (lo + hi) / 2)
+                Jp = np.linalg.pinv(J)
+                dq += cfg.null_gain * (mid - q - Jp @ (J @ (mid - q)))
+            n = np.sqrt(dq @ dq)
+            if n > cfg.max_step_rad:
+                dq *= cfg.max_step_rad / n
+            q_new = q + dq
+            if wrap:
+                q_new[cont] = (q_new[cont] + np.pi) % (2 * np.pi) - np.pi
+            q_new = np.minimum(np.maximum(q_new, lo), hi)
+            J_new, e_new, cost_new = self._error(T_target, q_new)
+            if cost_new < cost or lam2 > 1.0:  # Levenberg-Marquardt: keep the step, trust the model more
+                q, J, e, cost = q_new, J_new, e_new, cost_new
+                lam2 = max(lam2 * 0.3, 1e-8)
+            else:  # the step made it worse: damp more and try again from the same q
+                lam2 *= 10.0
+        return q, it
 
     def ik(self, T_root_target: np.ndarray, rng: np.random.Generator, q_seed: np.ndarray | None = None,
            cfg: IKConfig = IKConfig()) -> IKResult:
-        """IK to a 4x4 tip pose in the root frame. Attempt 0 starts at ``q_seed`` (if given), later
-        attempts at uniform random configurations. Joint limits are enforced by clipping every step;
-        success means within ``cfg.pos_tol_m`` and ``cfg.rot_tol_rad``."""
-        best = (np.inf, np.inf, None)
+        """IK to a 4x4 tool pose in the root frame. Attempt 0 starts at ``q_seed`` (if given), later attempts
+        at uniform random configurations. Joint limits are enforced by clipping every step; success means
+        within ``cfg.pos_tol_m`` and ``cfg.rot_tol_rad``."""
+        T_root_target = np.asarray(T_root_target, dtype=float)
+        best = (np.inf, np.inf)
         iters_total = 0
-        lam2 = cfg.damping ** 2
         for attempt in range(cfg.max_restarts + 1):
-            q = self.clip(np.array(q_seed, dtype=float)) if (attempt == 0 and q_seed is not None) else self.random_q(rng)
-            hist = []
-            for it in range(cfg.max_iters):
-                iters_total += 1
-                J, T = self.jacobian(q)
-                e = self.pose_error(T_root_target, T)
-                ep, er = np.linalg.norm(e[:3]), np.linalg.norm(e[3:])
-                if ep < cfg.inner_pos_tol_m and er < cfg.inner_rot_tol_rad:
-                    break
-                hist.append(ep + 0.1 * er)
-                if (it >= cfg.stall_iters and hist[-1] > 0.98 * hist[-1 - cfg.stall_iters]
-                        and (ep > cfg.pos_tol_m or er > cfg.rot_tol_rad)):
-                    break  # stuck (joint limit or local minimum): restart
-                A = J.T @ np.linalg.inv(J @ J.T + lam2 * np.eye(6))
-                dq = A @ e
-                if cfg.null_gain > 0.0:  # exact null-space projector, so the task error is untouched
-                    mid = np.where(self.continuous, q, (self.lower + self.upper) / 2)
-                    Jp = np.linalg.pinv(J)
-                    dq += cfg.null_gain * (mid - q - Jp @ (J @ (mid - q)))
-                n = np.linalg.norm(dq)
-                if n > cfg.max_step_rad:
-                    dq *= cfg.max_step_rad / n
-                q = self.clip(q + dq)
-            T = self.fk(q)
-            e = self.pose_error(T_root_target, T)
+            start = self.clip(np.array(q_seed, dtype=float)) if (attempt == 0 and q_seed is not None) else self.random_q(rng)
+            q, it = self._solve(T_root_target, start, cfg)
+            iters_total += it
+            e = self.pose_error(T_root_target, self.fk(q))
             ep, er = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
             if ep <= cfg.pos_tol_m and er <= cfg.rot_tol_rad and self.within_limits(q):
                 return IKResult(q=q, pos_err_m=ep, rot_err_rad=er, attempts=attempt + 1, iterations=iters_total)
             if ep + 0.1 * er < best[0] + 0.1 * best[1]:
-                best = (ep, er, q)
-        ep, er, _ = best
+                best = (ep, er)
+        ep, er = best
         return IKResult(q=None, pos_err_m=ep, rot_err_rad=er, attempts=cfg.max_restarts + 1, iterations=iters_total,
                         reason=f"no solution within {cfg.pos_tol_m * 1e3:.1f} mm / {cfg.rot_tol_rad:.3f} rad after "
                                f"{cfg.max_restarts + 1} attempts: best is {ep * 100:.1f} cm and "
                                f"{np.degrees(er):.1f} deg away")
-
-
-def urdf_root_link(urdf_path: Path | str) -> str:
-    """The URDF's root link (never a joint's child): PyBullet's base frame for this model."""
-    root = ET.parse(str(urdf_path)).getroot()
-    children = {j.find("child").get("link") for j in root.findall("joint")}
-    roots = [l.get("name") for l in root.findall("link") if l.get("name") not in children]
-    if len(roots) != 1:
-        raise ValueError(f"{urdf_path}: expected one root link, found {roots}")
-    return roots[0]
-
-
-def chain_from_urdf(urdf_path: Path | str, root: str | None, tip: str, active: list[str],
-                    fixed_values: dict[str, float] | None = None) -> KinematicChain:
-    """Parse the joints between links ``root`` (None: the URDF's root link) and ``tip`` from a URDF file."""
-    tree = ET.parse(str(urdf_path))
-    if root is None:
-        root = urdf_root_link(urdf_path)
-    by_child = {}
-    for j in tree.getroot().findall("joint"):  # not <transmission><joint>
-        by_child[j.find("child").get("link")] = j
-    chain = []
-    link = tip
-    while link != root:
-        if link not in by_child:
-            raise ValueError(f"{urdf_path}: no joint chain from {root!r} to {tip!r} (stuck at {link!r})")
-        j = by_child[link]
-        lim = j.find("limit")
-        ax = j.find("axis")
-        axis = np.array([float(v) for v in (ax.get("xyz") if ax is not None else "1 0 0").split()])
-        axis = axis / np.linalg.norm(axis)
-        jt = j.get("type")
-        lower = float(lim.get("lower", "-inf")) if (lim is not None and jt != "continuous") else -np.inf
-        upper = float(lim.get("upper", "inf")) if (lim is not None and jt != "continuous") else np.inf
-        chain.append(JointSpec(
-            name=j.get("name"), type=jt, T_parent_joint=_origin(j), axis=axis, lower=lower, upper=upper,
-            velocity=float(lim.get("velocity", "inf")) if lim is not None else np.inf,
-            effort=float(lim.get("effort", "inf")) if lim is not None else np.inf))
-        link = j.find("parent").get("link")
-    chain.reverse()
-    return KinematicChain(root=root, tip=tip, joints=chain, active=list(active), fixed_values=dict(fixed_values or {}))

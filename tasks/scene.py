@@ -1,4 +1,4 @@
-"""Build a task's scene in an explicit PyBullet client (with or without the PR2)."""
+"""Build a task's scene in an explicit PyBullet client (with or without its robot)."""
 from __future__ import annotations
 
 import logging
@@ -8,12 +8,13 @@ import numpy as np
 
 from pipeline.bullet import pb
 from mocap_io.transforms import pq_from_pose
-from robots import PR2
-from robots.collision import PyBulletArmChecker
+from robots.collision import PyBulletArmChecker, collision_urdf
+from robots.robot import Robot
+from robots.robot_file import resolve_robot
 from .geometry import Body, create_body
 from .task import Task
 
-__all__ = ["Scene", "build_scene", "object_radius"]
+__all__ = ["Scene", "build_scene", "object_radius", "pedestal"]
 
 log = logging.getLogger(__name__)
 
@@ -36,7 +37,7 @@ class Scene:
     obstacles: list[int]
     floor: int
     names: dict = field(default_factory=dict)
-    robot: PR2 | None = None  # with_robot=True
+    robot: Robot | None = None  # with_robot=True
     checker: PyBulletArmChecker | None = None  # with_robot=True
     penetration_tol_m: float = 1e-4
     _env_cache: set | None = field(default=None, repr=False)
@@ -108,6 +109,21 @@ class Scene:
 
 
 CHECKING_BREAKING_THRESHOLD_M = 1e-4
+PEDESTAL_HALF_M = (0.13, 0.13)  # the footprint of the stand under a raised robot base
+
+
+def pedestal(client: int, T_world_base: np.ndarray) -> int | None:
+    """A stand from the floor up to a raised robot base (a Panda on a table), or None for a base on the
+    floor. Static: the arm must not hit it."""
+    h = float(T_world_base[2, 3])
+    if h < 0.01:
+        return None
+    half = [PEDESTAL_HALF_M[0], PEDESTAL_HALF_M[1], h / 2 - 0.0005]
+    col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=client)
+    vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=[0.45, 0.47, 0.5, 1], physicsClientId=client)
+    p = T_world_base[:3, 3] - np.array([0.0, 0.0, h / 2])
+    _, q = pq_from_pose(T_world_base)
+    return pb.createMultiBody(0, col, vis, basePosition=p.tolist(), baseOrientation=q.tolist(), physicsClientId=client)
 
 
 def build_scene(task: Task, client: int, with_robot: bool = False, attach: bool = True,
@@ -121,7 +137,7 @@ def build_scene(task: Task, client: int, with_robot: bool = False, attach: bool 
     one false collision in 200 checks near the wheel's studs). Checking scenes use 0.1 mm; pass None to keep
     Bullet's default (physics).
 
-    With ``with_robot`` the PR2 is loaded at the task's base pose and torso height, the gripper opened to
+    With ``with_robot`` the task's robot is loaded at its base pose with its held joints, the gripper opened to
     the grasp width, and ``scene.checker`` is an arm collision checker with the object attached by the
     task's grasp (``attach``) or without object.
     """
@@ -142,10 +158,16 @@ def build_scene(task: Task, client: int, with_robot: bool = False, attach: bool 
     scene = Scene(task=task, client=client, reference=ref, moving=moving, obstacles=obst, floor=floor, names=names,
                   penetration_tol_m=penetration_tol_m)
     if with_robot:
-        robot = PR2.load(client, task.T_world_base, task.torso_height_m, for_rendering=for_rendering)
+        spec = resolve_robot(task.robot.robot_ref)
+        ped = pedestal(client, task.T_world_base)
+        if ped is not None:
+            obst.append(ped)
+            names[ped] = "pedestal"
+        robot = Robot.load(client, spec, task.T_world_base, task.robot.joints, for_rendering=for_rendering,
+                           urdf=collision_urdf(spec))
         robot.set_gripper(task.gripper_opening_m)
         scene.robot = robot
         scene.checker = PyBulletArmChecker(robot, scene.env, moving if attach else None,
                                            task.T_tool_object if attach else None, penetration_tol_m, names=names)
-        names[robot.body] = "pr2"
+        names[robot.body] = robot.name
     return scene

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from mocap_io.transforms import inv_pose
+from pipeline.errors import InputError
 from .geometry import Body
 
 __all__ = ["Task", "Camera", "Obstacle", "DemoSpec", "RobotPlacement", "with_demo_endpoints"]
@@ -36,11 +37,18 @@ class Obstacle:
 
 @dataclass(frozen=True)
 class RobotPlacement:
-    """Which robot does the task and where: its base in the world, and the PR2's torso height."""
+    """Which robot does the task and where: ``robot`` is a built-in robot's name or a robot file's path
+    (:func:`robots.robot_file.resolve_robot`), ``name`` the robot file's name, ``T_world_base`` its base in
+    the world, ``joints`` the held joints this task sets (the PR2's ``torso_lift_joint``)."""
 
     name: str
     T_world_base: np.ndarray
-    torso_height_m: float = 0.2
+    joints: dict = field(default_factory=dict)
+    robot: str = ""
+
+    @property
+    def robot_ref(self) -> str:
+        return self.robot or self.name
 
 
 @dataclass(frozen=True)
@@ -72,7 +80,7 @@ class Task:
 
     name: str
     description: str
-    robot: RobotPlacement
+    robot: RobotPlacement  # the robot that does it (the task file's [robot], or one picked by for_robot)
     reference: Body
     moving: Body
     T_world_refbody: np.ndarray
@@ -91,14 +99,28 @@ class Task:
     source: Path | None = None  # the task file
     digest: str = ""  # of the task file, its geometry and its demonstration's source task
     decomposition: tuple = ()  # tasks.meshes.DecompositionReport of each body
+    placements: tuple = ()  # RobotPlacement of every robot the task file places, the default first
 
     @property
     def T_world_base(self) -> np.ndarray:
         return self.robot.T_world_base
 
     @property
-    def torso_height_m(self) -> float:
-        return self.robot.torso_height_m
+    def robot_names(self) -> tuple[str, ...]:
+        """The robots this task places, the default first."""
+        return tuple(p.name for p in self.placements) or (self.robot.name,)
+
+    def for_robot(self, name: str | None) -> Task:
+        """The task done by robot ``name`` (a placement of the task file; None: the default robot).
+        Raises :class:`~pipeline.errors.InputError` naming the task file and the robots it places."""
+        if name is None or name == self.robot.name:
+            return self
+        for p in self.placements:
+            if p.name == name:
+                return replace(self, robot=p)
+        where = self.source or self.name
+        raise InputError(f"{where}: no base pose for robot {name!r} (this task places: "
+                         f"{', '.join(self.robot_names)}); add a [robots.{name}] table with its base")
 
     @property
     def T_world_ref(self) -> np.ndarray:

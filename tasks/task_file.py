@@ -12,19 +12,18 @@ from pathlib import Path
 
 import numpy as np
 
-from mocap_io.transforms import make_pose, quat_to_matrix, rpy_to_matrix
 from pipeline.errors import InputError
+from pipeline.tables import Table, pose_table, sub_pose
+from robots.robot_file import RobotFileError, resolve_robot
 from .geometry import Body, box
 from .meshes import UNITS_M, MeshFileError, load_body
 from .task import Camera, DemoSpec, Obstacle, RobotPlacement, Task
 
-__all__ = ["TaskFileError", "load_task_file", "default_cameras", "ROBOTS"]
+__all__ = ["TaskFileError", "load_task_file", "default_cameras"]
 
 log = logging.getLogger(__name__)
 
-#: the robots a task file may name
-ROBOTS = ("pr2",)
-_TOP = {"task", "robot", "reference", "moving", "obstacles", "grasp", "demo", "start", "goal", "camera",
+_TOP = {"task", "robot", "robots", "reference", "moving", "obstacles", "grasp", "demo", "start", "goal", "camera",
         "close_camera"}
 
 
@@ -32,110 +31,8 @@ class TaskFileError(InputError):
     """A task file cannot be used: a missing or unknown key, a wrong type, a missing or empty mesh."""
 
 
-class _Table:
-    """One table of a task file: typed access that names the file and the key in every error, and a
-    check that no unknown key is left."""
-
-    def __init__(self, data, file: Path, name: str):
-        if not isinstance(data, dict):
-            raise TaskFileError(f"{file}: [{name}] must be a table, not {type(data).__name__}")
-        self.data, self.file, self.name, self.used = data, file, name, set()
-
-    def err(self, key: str, msg: str) -> TaskFileError:
-        where = f"[{self.name}] " if self.name else ""
-        return TaskFileError(f"{self.file}: {where}{key}: {msg}")
-
-    def has(self, key: str) -> bool:
-        return key in self.data
-
-    def raw(self, key: str):
-        self.used.add(key)
-        return self.data.get(key)
-
-    def get(self, key: str, kind, default=None, required: bool = False):
-        self.used.add(key)
-        if key not in self.data:
-            if required:
-                raise self.err(key, "missing")
-            return default
-        v = self.data[key]
-        if kind is float and isinstance(v, int) and not isinstance(v, bool):
-            v = float(v)
-        if not isinstance(v, kind) or (kind in (int, float) and isinstance(v, bool)):
-            want = getattr(kind, "__name__", str(kind))
-            raise self.err(key, f"must be a {want}, not {type(v).__name__} ({v!r})")
-        return v
-
-    def floats(self, key: str, n: int, default=None, required: bool = False) -> np.ndarray | None:
-        v = self.get(key, list, default, required)
-        if v is None:
-            return None
-        try:
-            a = np.array(v, dtype=float)
-        except (TypeError, ValueError):
-            raise self.err(key, f"must be {n} numbers, not {v!r}") from None
-        if a.shape != (n,) or not np.all(np.isfinite(a)):
-            raise self.err(key, f"must be {n} finite numbers, not {v!r}")
-        return a
-
-    def sub(self, key: str, required: bool = False) -> _Table | None:
-        v = self.get(key, dict, None, required)
-        return None if v is None else _Table(v, self.file, f"{self.name}.{key}" if self.name else key)
-
-    def done(self) -> None:
-        extra = sorted(set(self.data) - self.used)
-        if extra:
-            raise self.err(extra[0], f"unknown key (known here: {', '.join(sorted(self.used))})")
-
-
-def _pose(t: _Table | None) -> np.ndarray | None:
-    """A pose table: ``xyz_m`` and at most one of ``rpy_deg``, ``rpy_rad``, ``quat_xyzw``, ``rotation``
-    (3 rows of 3); or ``matrix`` (4 rows of 4)."""
-    if t is None:
-        return None
-    if t.has("matrix"):
-        M = t.get("matrix", list)
-        try:
-            T = np.array(M, dtype=float)
-        except (TypeError, ValueError):
-            raise t.err("matrix", "must be 4 rows of 4 numbers") from None
-        if T.shape != (4, 4):
-            raise t.err("matrix", "must be 4 rows of 4 numbers")
-        R = T[:3, :3]
-        p = T[:3, 3]
-    else:
-        p = t.floats("xyz_m", 3, default=[0.0, 0.0, 0.0])
-        given = [k for k in ("rpy_deg", "rpy_rad", "quat_xyzw", "rotation") if t.has(k)]
-        if len(given) > 1:
-            raise t.err(given[1], f"give one rotation, not both {given[0]} and {given[1]}")
-        if not given:
-            R = np.eye(3)
-        elif given[0] == "rpy_deg":
-            R = rpy_to_matrix(np.radians(t.floats("rpy_deg", 3)))
-        elif given[0] == "rpy_rad":
-            R = rpy_to_matrix(t.floats("rpy_rad", 3))
-        elif given[0] == "quat_xyzw":
-            q = t.floats("quat_xyzw", 4)
-            if not 0.5 < np.linalg.norm(q) < 2.0:
-                raise t.err("quat_xyzw", f"not a unit quaternion (norm {np.linalg.norm(q):.3f})")
-            R = quat_to_matrix(q / np.linalg.norm(q))
-        else:
-            try:
-                R = np.array(t.get("rotation", list), dtype=float)
-            except (TypeError, ValueError):
-                raise t.err("rotation", "must be 3 rows of 3 numbers") from None
-            if R.shape != (3, 3):
-                raise t.err("rotation", "must be 3 rows of 3 numbers")
-    if not (np.allclose(R.T @ R, np.eye(3), atol=1e-6) and np.linalg.det(R) > 0):
-        raise t.err("rotation" if not t.has("matrix") else "matrix", "is not a rotation (R^T R != I or det < 0)")
-    t.done()
-    return make_pose(R, p)
-
-
-def _sub_pose(t: _Table, key: str, required: bool = False, identity: bool = False) -> np.ndarray | None:
-    """The pose table ``key`` of ``t``; when it is not given, None (or the identity with ``identity``)."""
-    T = _pose(t.sub(key, required))
-    return np.eye(4) if T is None and identity else T
+def _Table(data, file: Path, name: str) -> Table:
+    return Table(data, file, name, TaskFileError)
 
 
 def _geometry(t: _Table, file: Path, default_name: str, mass: bool) -> tuple[Body, object]:
@@ -152,7 +49,7 @@ def _geometry(t: _Table, file: Path, default_name: str, mass: bool) -> tuple[Bod
     if mass and mass_kg <= 0:
         raise t.err("mass_kg", f"must be positive, not {mass_kg}")
     max_dev = t.get("max_deviation_m", float, 5e-5)
-    T_geom = _sub_pose(t, "T_body_geometry")
+    T_geom = sub_pose(t, "T_body_geometry")
     path = (file.parent / geom).resolve()
     try:
         return load_body(path, name, UNITS_M[units], T_body_geometry=T_geom, rgba=tuple(rgba), mass_kg=mass_kg or 0.0,
@@ -163,7 +60,7 @@ def _geometry(t: _Table, file: Path, default_name: str, mass: bool) -> tuple[Bod
 
 def _obstacle(t: _Table, file: Path, k: int) -> tuple[Obstacle, object]:
     name = t.get("name", str, f"obstacle_{k}")
-    T = _sub_pose(t, "pose", required=True)
+    T = sub_pose(t, "pose", required=True)
     if t.has("box_half_extents_m"):
         if t.has("geometry"):
             raise t.err("geometry", "give box_half_extents_m or geometry, not both")
@@ -228,10 +125,10 @@ def _demo(t: _Table | None, file: Path, stack: tuple) -> tuple[DemoSpec | None, 
         raise t.err("file", f"demonstration {path} does not exist")
     spec = DemoSpec(path=path, moving_body=t.get("moving_body", str, required=True),
                     reference_body=t.get("reference_body", str, required=True),
-                    T_body_object=_sub_pose(t, "T_body_object", identity=True),
-                    T_body_reference=_sub_pose(t, "T_body_reference", identity=True),
+                    T_body_object=sub_pose(t, "T_body_object", identity=True),
+                    T_body_reference=sub_pose(t, "T_body_reference", identity=True),
                     hand_body=t.get("hand_body", str),
-                    T_hand_tool=_sub_pose(t, "T_hand_tool", identity=True))
+                    T_hand_tool=sub_pose(t, "T_hand_tool", identity=True))
     t.done()
     return spec, None
 
@@ -240,23 +137,61 @@ def _grasp(t: _Table, demo: DemoSpec | None) -> tuple[np.ndarray | None, float]:
     opening = t.get("opening_m", float, required=True)
     if not 0.0 <= opening <= 0.2:
         raise t.err("opening_m", f"{opening} m is outside 0..0.2 m")
-    T = _sub_pose(t, "T_tool_object")
+    T = sub_pose(t, "T_tool_object")
     t.done()
     if T is None and (demo is None or demo.hand_body is None):
         raise t.err("T_tool_object", "missing: give the grasp, or name a tracked hand body in [demo] hand_body")
     return T, opening
 
 
-def _robot(t: _Table) -> RobotPlacement:
-    name = t.get("name", str, "pr2")
-    if name not in ROBOTS:
-        raise t.err("name", f"unknown robot {name!r}; robots: {', '.join(ROBOTS)}")
-    T = _sub_pose(t, "base", identity=True)
-    torso = t.get("torso_height_m", float, 0.2)
-    if not 0.0 <= torso <= 0.31:
-        raise t.err("torso_height_m", f"{torso} m is outside the PR2's 0..0.31 m")
+def _robot(t: _Table, file: Path, name: str | None = None) -> RobotPlacement:
+    """``[robot]`` (``name`` None: it names the robot) or ``[robots.<name>]``: the robot (a built-in name, or
+    ``file``, a robot file beside the task file), its base pose and the held joints it sets."""
+    ref = None
+    if name is None:
+        name = t.get("name", str, "pr2")
+    if t.has("file"):
+        ref = str((file.parent / t.get("file", str)).resolve())
+    try:
+        spec = resolve_robot(ref or name)
+    except RobotFileError as exc:
+        raise t.err("file" if ref else "name", str(exc)) from None
+    if spec.name != name:
+        raise t.err("file", f"{ref} is robot {spec.name!r}, not {name!r}")
+    T = sub_pose(t, "base", identity=True)
+    jt = t.sub("joints")
+    joints = {}
+    if jt is not None:
+        for j in list(jt.data):
+            v = jt.get(j, float)
+            if j not in spec.fixed:
+                raise jt.err(j, f"not a held joint of robot {spec.name} (held: {', '.join(spec.fixed) or 'none'})")
+            lo, hi = spec.joint_limits(j)
+            if not lo - 1e-9 <= v <= hi + 1e-9:
+                raise jt.err(j, f"{v} is outside the joint's limits {lo:g}..{hi:g}")
+            joints[j] = v
+        jt.done()
     t.done()
-    return RobotPlacement(name, T, torso)
+    return RobotPlacement(name, T, joints, ref or "")
+
+
+def _placements(root: _Table, file: Path, opening_m: float) -> tuple[RobotPlacement, ...]:
+    """The default robot's placement (``[robot]``) first, then every ``[robots.<name>]``; each robot's
+    gripper must open to the grasp's width."""
+    out = [_robot(root.sub("robot") or _Table({}, file, "robot"), file)]
+    others = root.sub("robots")
+    if others is not None:
+        for name in list(others.data):
+            if name == out[0].name:
+                raise others.err(name, f"robot {name!r} is already placed by [robot]")
+            out.append(_robot(others.sub(name), file, name))
+        others.done()
+    for p in out:
+        g = resolve_robot(p.robot_ref).gripper
+        if g is not None and opening_m > g.max_opening_m + 1e-9:
+            raise TaskFileError(f"{file}: [grasp] opening_m: {opening_m} m is wider than robot {p.name}'s gripper "
+                                f"opens ({g.max_opening_m} m)")
+    return tuple(out)
 
 
 def _read(file: Path) -> tuple[dict, bytes]:
@@ -283,10 +218,9 @@ def load_task_file(path: Path | str, _stack: tuple = ()) -> Task:
     release = task_t.get("release_at_goal", bool, False)
     tilt = task_t.get("tilt_limit_deg", float)
     task_t.done()
-    robot = _robot(root.sub("robot") or _Table({}, file, "robot"))
     ref_t = root.sub("reference", required=True)
-    T_world_refbody = _sub_pose(ref_t, "pose", required=True)
-    T_refbody_ref = _sub_pose(ref_t, "frame", identity=True)
+    T_world_refbody = sub_pose(ref_t, "pose", required=True)
+    T_refbody_ref = sub_pose(ref_t, "frame", identity=True)
     reference, rep_ref = _geometry(ref_t, file, "reference", mass=False)
     ref_t.done()
     mov_t = root.sub("moving", required=True)
@@ -299,7 +233,9 @@ def load_task_file(path: Path | str, _stack: tuple = ()) -> Task:
         reps.append(rep)
     demo, learn_from = _demo(root.sub("demo", required=True), file, _stack + (file,))
     T_tool_object, opening = _grasp(root.sub("grasp", required=True), demo)
-    start, goal = _pose(root.sub("start")), _pose(root.sub("goal"))
+    placements = _placements(root, file, opening)
+    robot = placements[0]
+    start, goal = pose_table(root.sub("start")), pose_table(root.sub("goal"))
     if learn_from is not None:
         for what, T in (("start", start), ("goal", goal)):
             if T is None:
@@ -314,5 +250,5 @@ def load_task_file(path: Path | str, _stack: tuple = ()) -> Task:
                 T_world_refbody=T_world_refbody, T_refbody_ref=T_refbody_ref, T_ref_start=start, T_ref_goal=goal,
                 T_tool_object=T_tool_object, gripper_opening_m=opening, camera=camera, close_camera=close_camera,
                 demo=demo, obstacles=tuple(obstacles), tilt_limit_deg=tilt, release_at_goal=release,
-                learn_from=learn_from, source=file, digest=_digest(file, data, bodies, learn_from),
+                learn_from=learn_from, source=file, digest=_digest(file, data, bodies, learn_from), placements=placements,
                 decomposition=tuple(r for r in reps if r is not None))

@@ -1,4 +1,4 @@
-"""Regenerate robots/data/pr2_self_collision_pairs.json (the sampled right-arm self-collision pairs)."""
+"""Regenerate a built-in robot's sampled self-collision pairs (robots/data/<robot>_self_collision_pairs.json)."""
 from __future__ import annotations
 
 import argparse
@@ -6,19 +6,26 @@ import json
 
 from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_text
-from robots import PR2
-from robots.collision import _DATA, self_collision_pairs
+from robots.collision import pairs_data_file, self_collision_pairs
+from robots.robot import Robot
+from robots.robot_file import ROBOT_NAMES, get_robot
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='lfd-collision-pairs', description=__doc__)
+    ap.add_argument("robots", nargs="*", default=list(ROBOT_NAMES), help=f"robots (default: {' '.join(ROBOT_NAMES)})")
     ap.add_argument("--samples", type=int, default=3000, help="random arm configurations (default 3000)")
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
-    c = pb.connect(pb.DIRECT)
-    d = self_collision_pairs(PR2.load(c), n_samples=a.samples, seed=a.seed, recompute=True)
-    atomic_write_text(_DATA, json.dumps(d, indent=1))
-    print(f"{_DATA}: {len(d['check'])} pairs checked, " +
-          ", ".join(f"{len(v)} {k}" for k, v in d["disabled"].items()))
+    for name in a.robots:
+        spec = get_robot(name)
+        c = pb.connect(pb.DIRECT)
+        try:
+            d = self_collision_pairs(Robot.load(c, spec), n_samples=a.samples, seed=a.seed, recompute=True)
+        finally:
+            pb.disconnect(c)
+        f = pairs_data_file(spec.name)
+        atomic_write_text(f, json.dumps(d, indent=1))
+        print(f"{f}: {len(d['check'])} pairs checked, " +
+              ", ".join(f"{len(v)} {k}" for k, v in d["disabled"].items()))
     return 0
-

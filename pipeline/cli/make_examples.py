@@ -231,7 +231,7 @@ description = "Push a 23 mm square peg into a 24.6 mm square hole (0.8 mm a side
 
 [robot]
 name = "pr2"
-torso_height_m = 0.25
+joints = {{ torso_lift_joint = 0.25 }}
 
 [reference]
 name = "fixture"
@@ -274,7 +274,7 @@ description = "Slide a disc with a 15 mm bore along a rod that bends 50 degrees 
 
 [robot]
 name = "pr2"
-torso_height_m = 0.2
+joints = {{ torso_lift_joint = 0.2 }}
 
 [reference]
 name = "rod"

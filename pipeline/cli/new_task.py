@@ -102,7 +102,7 @@ description = "{name}: my own task (edit this line)"
 
 [robot]
 name = "pr2"
-torso_height_m = 0.25
+joints = {{ torso_lift_joint = 0.25 }}
 # base = {{ xyz_m = [0, 0, 0], rpy_deg = [0, 0, 0] }}
 
 [reference]

@@ -26,7 +26,7 @@ def test_editing_the_mocap_transforms_changes_the_key(tmp_path):
 def test_the_closure_holds_the_readers_and_not_the_planner():
     files = {str(p.relative_to(ROOT)) for p in import_closure(("pipeline.learning", "pipeline.demonstration",
                                                                   "tasks"), ROOT)}
-    assert {"mocap_io/motive.py", "mocap_io/_table.py", "tasks/task.py", "robots/pr2.py",
+    assert {"mocap_io/motive.py", "mocap_io/_table.py", "tasks/task.py", "robots/robot.py", "robots/kinematics.py",
             "pipeline/segmentation.py"} <= files
     assert not any(f.startswith("pipeline/planning/") or f == "pipeline/video.py" for f in files)
 

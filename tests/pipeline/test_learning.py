@@ -123,7 +123,8 @@ def test_exploration_can_reject_samples_the_pr2_cannot_hold():
 
     from mocap_io.transforms import translation
     from pipeline.exploration import ExplorationConfig, explore
-    from robots import PR2
+    from robots.robot import Robot
+    from robots.robot_file import get_robot
     from robots.kinematics import IKConfig
 
     task = get_task("remove_nut")
@@ -134,7 +135,7 @@ def test_exploration_can_reject_samples_the_pr2_cannot_hold():
     edge = np.array([translation([0.26, -0.30, 0.0]) @ T for T in demo.T_ref_obj[-4:]])
     c = pb.connect(pb.DIRECT)
     try:
-        robot = PR2.load(c, task.T_world_base, task.torso_height_m)
+        robot = Robot.load(c, get_robot("pr2"), task.T_world_base, task.robot.joints)
         rng = np.random.default_rng(2)
 
         def reachable_fraction(ex):

@@ -1,19 +1,31 @@
-"""Benchmark the PR2 right-arm IK on random reachable targets (success rate, time per call), with
-PyBullet's calculateInverseKinematics as the baseline measured in the same run."""
+"""Benchmark the arm IK on random reachable targets (success rate, time per call): the Pinocchio IK against
+the numpy chain it replaced and PyBullet's calculateInverseKinematics, measured in the same run."""
 from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 from pathlib import Path
 
 from mocap_io.atomic import atomic_write_text
 from pipeline.benchmarks.ik import ik_benchmark
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+def _commit() -> str:
+    try:
+        return subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short=10", "HEAD"], capture_output=True,
+                              text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--targets", type=int, default=500, help="number of random reachable targets (default 500)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--robots", default="pr2,panda", help="comma-separated robot names or robot files (default pr2,panda)")
     ap.add_argument("--no-baseline", action="store_true", help="skip PyBullet's IK")
     ap.add_argument("--out", type=Path, default=None, help="write the summary as JSON here")
     a = ap.parse_args(argv)
@@ -22,16 +34,26 @@ def main(argv: list[str] | None = None) -> int:
 
     def progress(name, i, n):
         if i == n or i % 50 == 0:
-            print(f"\r{name}: {i}/{n}", end="\n" if i == n else "", flush=True)
+            print(f"\r  {name}: {i}/{n}", end="\n" if i == n else "", flush=True)
 
-    s = ik_benchmark(a.targets, a.seed, baseline=not a.no_baseline, progress=progress)
-    for name, m in s["methods"].items():
-        print(f"{name:9s} success {m['success_rate']:.1%}  mean {m['mean_time_ms']:.1f} ms  median "
-              f"{m['median_time_ms']:.1f} ms  p95 {m['p95_time_ms']:.1f} ms  attempts {m['mean_attempts']:.2f}")
-    if "speedup_mean_time" in s:
-        print(f"time ratio pybullet/ours: {s['speedup_mean_time']:.2f}x   (seed {s['seed']}, {s['machine']['cpu']})")
+    out = {"commit": _commit(), "robots": {}}
+    ok = True
+    for name in [s.strip() for s in a.robots.split(",") if s.strip()]:
+        print(f"{name}:")
+        s = ik_benchmark(a.targets, a.seed, baseline=not a.no_baseline, robot_name=name, progress=progress)
+        out["robots"][s["robot"]] = s
+        for meth, m in s["methods"].items():
+            print(f"  {meth:12s} success {m['success_rate']:.1%}  median {m['median_time_ms']:.2f} ms  mean "
+                  f"{m['mean_time_ms']:.2f} ms  p95 {m['p95_time_ms']:.2f} ms  attempts {m['mean_attempts']:.2f}")
+        k = s["kinematics"]
+        print(f"  FK {k['fk_us']['pinocchio']:.1f} us vs {k['fk_us']['numpy_chain']:.1f} us, Jacobian "
+              f"{k['jacobian_us']['pinocchio']:.1f} us vs {k['jacobian_us']['numpy_chain']:.1f} us (numpy chain)")
+        print("  median time ratios over Pinocchio: " + ", ".join(f"{m} {r:.1f}x" for m, r in s["speedup_median_time"].items())
+              + f"; target met: {s['meets_target']}")
+        ok &= s["meets_target"]
+        out["machine"] = s["machine"]
+    print(f"(seed {a.seed}, commit {out['commit']}, {out['machine']['cpu']})")
     if a.out:
-        atomic_write_text(a.out, json.dumps(s, indent=1))
+        atomic_write_text(a.out, json.dumps(out, indent=1))
         print(f"wrote {a.out}")
-    return 0
-
+    return 0 if ok else 1

@@ -3,21 +3,32 @@ import pybullet as pb
 import pytest
 
 from mocap_io.transforms import axis_angle_matrix, make_pose
-from robots import PR2, IKConfig, IKError, pr2_share_dir, pr2_urdf_path
-from robots.collision import DELIBERATE_DISABLED, PyBulletArmChecker, self_collision_pairs
+from pipeline.errors import IKError
+from robots.collision import PyBulletArmChecker, self_collision_pairs
+from robots.kinematics import IKConfig
+from robots.robot import Robot
+from robots.robot_file import ROBOT_NAMES, get_robot
 from tasks.geometry import Body, box, create_body
+
+T_BASE = make_pose(axis_angle_matrix([0, 0, 1], 0.4), [0.3, -0.2, 0.0])
 
 
 @pytest.fixture
 def pr2(client):
-    T = make_pose(axis_angle_matrix([0, 0, 1], 0.4), [0.3, -0.2, 0.0])
-    return PR2.load(client, T, torso_height_m=0.15)
+    return Robot.load(client, get_robot("pr2"), T_BASE, {"torso_lift_joint": 0.15})
+
+
+@pytest.fixture(params=ROBOT_NAMES)
+def robot(client, request):
+    """Each built-in robot, at a turned and shifted base."""
+    return Robot.load(client, get_robot(request.param), T_BASE)
 
 
 def test_urdf_comes_from_the_installed_package():
-    assert pr2_urdf_path().is_file()
-    assert "example-robot-data" in str(pr2_urdf_path())
-    assert (pr2_share_dir() / "example-robot-data" / "robots" / "pr2_description" / "meshes").is_dir()
+    for name in ROBOT_NAMES:
+        spec = get_robot(name)
+        assert spec.source.is_file() and "example-robot-data" in str(spec.source)
+        assert spec.urdf.is_file() and "package://" not in spec.urdf.read_text()
 
 
 def test_arm_group_limits_from_urdf(pr2):
@@ -36,66 +47,91 @@ def test_torso_and_base_pose(pr2):
     assert np.allclose(p, [0.3, -0.2, 0.0], atol=1e-9)
 
 
-def test_numpy_fk_matches_pybullet(pr2, rng):
+def test_pinocchio_fk_matches_pybullet(robot, rng):
+    """Pinocchio's FK (held joints folded in, tool offset applied) is PyBullet's tool pose, base moved."""
     for _ in range(30):
-        q = pr2.chain.random_q(rng)
-        pr2.set_arm(q)
-        assert np.allclose(pr2.fk(q), pr2.pybullet_tool_pose(), atol=1e-6)
+        q = robot.kin.random_q(rng)
+        robot.set_arm(q)
+        assert np.allclose(robot.fk(q), robot.pybullet_tool_pose(), atol=1e-6)
 
 
-def test_jacobian_matches_finite_differences(pr2, rng):
-    q = pr2.chain.random_q(rng)
-    J, T = pr2.chain.jacobian(q)
-    eps = 1e-6
-    for k in range(7):
-        dq = np.zeros(7)
-        dq[k] = eps
-        T2 = pr2.chain.fk(q + dq)
-        e = pr2.chain.pose_error(T2, T) / eps
-        assert np.allclose(J[:, k], e, atol=1e-4)
+def test_jacobian_matches_finite_differences(robot, rng):
+    kin = robot.kin
+    for _ in range(5):
+        q = kin.random_q(rng)
+        J, T = kin.jacobian(q)
+        eps = 1e-6
+        for k in range(kin.dof):
+            dq = np.zeros(kin.dof)
+            dq[k] = eps
+            e = kin.pose_error(kin.fk(q + dq), T) / eps
+            assert np.allclose(J[:, k], e, atol=1e-4)
 
 
-def test_ik_reaches_random_reachable_targets_within_tolerance_and_limits(pr2, rng):
+def test_ik_reaches_random_reachable_targets_within_tolerance_and_limits(robot, rng):
     cfg = IKConfig()
     for _ in range(25):
-        T = pr2.fk(pr2.chain.random_q(rng))
-        r = pr2.ik(T, rng)
+        T = robot.fk(robot.kin.random_q(rng))
+        r = robot.ik(T, rng)
         assert r.success, r.reason
-        assert pr2.chain.within_limits(r.q)
-        e = pr2.chain.pose_error(T, pr2.fk(r.q))
+        assert robot.kin.within_limits(r.q)
+        e = robot.kin.pose_error(T, robot.fk(r.q))
         assert np.linalg.norm(e[:3]) <= cfg.pos_tol_m and np.linalg.norm(e[3:]) <= cfg.rot_tol_rad
 
 
-def test_ik_failure_says_how_far(pr2, rng):
+def test_ik_failure_says_how_far(robot, rng):
     T = make_pose(np.eye(3), [3.0, 0.0, 1.0])  # far outside the reach
-    r = pr2.ik(T, rng, cfg=IKConfig(max_restarts=2))
+    r = robot.ik(T, rng, cfg=IKConfig(max_restarts=2))
     assert not r.success and r.q is None
     assert r.pos_err_m > 1.0 and "cm" in r.reason
-    with pytest.raises(IKError, match="outside the reach of r_arm"):
-        pr2.ik_or_raise(T, rng, "the goal pose", cfg=IKConfig(max_restarts=1))
+    with pytest.raises(IKError, match=f"outside the reach of the {robot.name} arm"):
+        robot.ik_or_raise(T, rng, "the goal pose", cfg=IKConfig(max_restarts=1))
 
 
-def test_ik_is_deterministic_for_a_seed(pr2):
-    T = pr2.fk(np.array([-0.5, 0.3, -1.5, -1.6, 0.4, -0.8, 0.2]))
-    a = pr2.ik(T, np.random.default_rng(7))
-    b = pr2.ik(T, np.random.default_rng(7))
-    assert np.array_equal(a.q, b.q)
+def test_ik_is_deterministic_for_a_seed(robot):
+    T = robot.fk(robot.spec.rest + 0.2)
+    a = robot.ik(T, np.random.default_rng(7))
+    b = robot.ik(T, np.random.default_rng(7))
+    assert a.success and np.array_equal(a.q, b.q)
 
 
-def test_gripper_opening(pr2):
+def test_pr2_gripper_opening_is_measured_between_the_fingertips(pr2):
     pr2.set_gripper(0.03)
     l, r = pr2.link_index["r_gripper_l_finger_tip_link"], pr2.link_index["r_gripper_r_finger_tip_link"]
     d = min(c[8] for c in pb.getClosestPoints(pr2.body, pr2.body, 1.0, l, r, physicsClientId=pr2.client))
     assert abs(d - 0.03) < 0.002
 
 
-def test_self_collision_pairs_cached_and_deliberate_pairs_disabled(pr2):
-    d = self_collision_pairs(pr2)
+def test_panda_gripper_opening_is_linear_in_its_fingers(client):
+    panda = Robot.load(client, get_robot("panda"))
+    panda.set_gripper(0.05)
+    f1, f2 = (pb.getJointState(panda.body, panda.joint_index[n], physicsClientId=client)[0]
+              for n in ("panda_finger_joint1", "panda_finger_joint2"))
+    assert np.isclose(f1, 0.025) and np.isclose(f2, 0.025)
+    panda.set_gripper(0.5)  # wider than the hand opens: at its limit
+    assert np.isclose(pb.getJointState(panda.body, panda.joint_index["panda_finger_joint1"], physicsClientId=client)[0], 0.04)
+
+
+def test_tool_frame_is_the_projects_convention(robot):
+    """x approaches, the fingers close along y: the two fingertip-side links sit on either side of the tool
+    origin along the tool's y axis."""
+    robot.set_gripper(0.04)
+    g = robot.spec.gripper
+    T = robot.pybullet_tool_pose()
+    tips = g.fingertips or tuple(n for n in g.links if "finger" in n)[-2:]
+    ys = []
+    for n in tips:
+        s = pb.getLinkState(robot.body, robot.link_index[n], computeForwardKinematics=True, physicsClientId=robot.client)
+        ys.append((np.linalg.inv(T) @ np.r_[s[4], 1.0])[1])
+    assert ys[0] * ys[1] < 0 and min(abs(y) for y in ys) > 0.005
+
+
+def test_self_collision_pairs_cached_and_on_the_arm(robot):
+    d = self_collision_pairs(robot)
     check = {tuple(p) for p in d["check"]}
-    assert len(check) > 20
-    for a, b in DELIBERATE_DISABLED:
-        assert tuple(sorted((a, b))) not in check
-    assert all("r_" in a or "r_" in b for a, b in check)  # every checked pair involves the right arm
+    assert len(check) > 3
+    arm = {robot.link_name[j] for j in PyBulletArmChecker(robot, []).arm_links}
+    assert all(a in arm or b in arm for a, b in check)  # every checked pair involves a link the arm moves
 
 
 def _checker_with_box(pr2, center, half, attached=None, T_tool_object=None):
@@ -106,7 +142,8 @@ def _checker_with_box(pr2, center, half, attached=None, T_tool_object=None):
 def test_arm_vs_environment(pr2, rng):
     q = np.array([-0.4, 0.2, -1.4, -1.2, 0.0, -0.6, 0.0])
     T = pr2.fk(q)
-    _, chk = _checker_with_box(pr2, T[:3, 3], [0.02, 0.02, 0.02])  # a box around the tool
+    pr2.set_gripper(0.03)
+    _, chk = _checker_with_box(pr2, T[:3, 3], [0.02, 0.02, 0.02])  # a box between the fingers
     assert chk.in_collision(q)
     assert {c.b for c in chk.contacts(q)} == {"box"}
     assert all("r_gripper" in c.a for c in chk.contacts(q))
@@ -137,7 +174,7 @@ def test_self_collision_is_detected_and_real(pr2, rng):
     filters) must confirm a penetration between the reported links."""
     chk = PyBulletArmChecker(pr2, [])
     for _ in range(3000):
-        q = pr2.chain.random_q(rng)
+        q = pr2.kin.random_q(rng)
         cs = chk.contacts(q)
         if cs:
             break
@@ -155,7 +192,7 @@ def test_world_frame_arm_model_for_planners(pr2, rng):
 
     m = pr2.model()
     assert isinstance(m, RobotModel)
-    q = pr2.chain.random_q(rng)
+    q = pr2.kin.random_q(rng)
     pr2.set_arm(q)
     assert np.allclose(m.fk(q), pr2.pybullet_tool_pose(), atol=1e-6)
     # joint origins: the shoulder pan joint's origin agrees with PyBullet's link frame
@@ -173,3 +210,12 @@ def test_world_frame_arm_model_for_planners(pr2, rng):
         T2 = m.fk(q + dq)
         v = ((T2[:3, :3] @ pt + T2[:3, 3]) - (T[:3, :3] @ pt + T[:3, 3])) / eps
         assert np.allclose(J[:3, k], v, atol=1e-4)
+
+
+def test_moving_the_base_keeps_pybullet_and_pinocchio_together(robot, rng):
+    """set_base places the URDF's root link frame (PyBullet's reset takes the centre of mass frame)."""
+    T = make_pose(axis_angle_matrix([0, 0, 1], -1.1), [0.5, 0.4, 0.3])
+    robot.set_base(T)
+    q = robot.kin.random_q(rng)
+    robot.set_arm(q)
+    assert np.allclose(robot.fk(q), robot.pybullet_tool_pose(), atol=1e-6)

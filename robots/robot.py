@@ -1,0 +1,267 @@
+"""A robot of a robot file in PyBullet: loading, joints, gripper, and world-frame kinematics for planners.
+
+``T_world_base`` places the arm's base, the URDF's root link (PyBullet's base frame). FK, Jacobians and IK
+run on Pinocchio (:mod:`robots.kinematics`) with the held joints folded in; PyBullet is used for
+collision checking, physics and pictures only.
+"""
+from __future__ import annotations
+
+import hashlib
+import logging
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.bullet import pb
+from mocap_io.atomic import atomic_write_text
+from mocap_io.transforms import inv_pose, pose_from_pq, pq_from_pose
+from pipeline._quiet import c_stdout_silenced
+from pipeline.errors import IKError
+from pipeline.paths import user_cache_dir
+from .kinematics import ArmKinematics, IKConfig, IKResult
+from .robot_file import GripperMode, RobotSpec
+
+__all__ = ["Robot", "ArmModel", "ArmLimits", "DEFAULT_ACCEL_RAD_S2", "render_urdf"]
+
+log = logging.getLogger(__name__)
+
+#: acceleration limit (rad/s^2) of a joint whose robot file gives none
+DEFAULT_ACCEL_RAD_S2 = 1.5
+
+
+@dataclass(frozen=True)
+class ArmLimits:
+    """Per arm joint: position limits (rad or m), continuous flags, velocity (rad/s), acceleration
+    (rad/s^2) and effort (N m) limits."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    continuous: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    effort: np.ndarray
+
+
+def _fix_stl_normals(src: Path, dst: Path) -> None:
+    """Binary STL with its facet normals recomputed from the vertices (some files store zeros, which
+    ER_TINY_RENDERER shades black)."""
+    data = src.read_bytes()
+    n = int(np.frombuffer(data[80:84], dtype="<u4")[0]) if len(data) >= 84 else -1
+    if n < 0 or len(data) != 84 + 50 * n:  # ASCII STL: keep as it is
+        dst.write_bytes(data)
+        return
+    dt = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
+    tri = np.frombuffer(data, dtype=dt, count=n, offset=84).copy()
+    v = tri["v"].astype(float)
+    nrm = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+    tri["n"] = nrm.astype("<f4")
+    dst.write_bytes(data[:84] + tri.tobytes())
+
+
+def render_urdf(urdf: Path) -> Path:
+    """A URDF for rendering: ``urdf`` with its STL meshes replaced by copies with repaired normals in the
+    user cache. Geometry is identical; made once per URDF."""
+    text = Path(urdf).read_text()
+    tag = hashlib.sha256(text.encode()).hexdigest()[:12]
+    root = user_cache_dir(f"render_{Path(urdf).stem}_{tag}")
+    out = root / "render.urdf"
+    if out.exists():
+        return out
+
+    def repl(m: re.Match) -> str:
+        src = Path(m.group(1))
+        if src.suffix.lower() != ".stl":
+            return m.group(0)
+        target = root / hashlib.sha256(str(src).encode()).hexdigest()[:12] / src.name
+        if not target.exists():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            _fix_stl_normals(src, target)
+        return f'filename="{target}"'
+
+    atomic_write_text(out, re.sub(r'filename="([^"]+)"', repl, text))
+    return out
+
+
+class Robot:
+    """A robot file's robot loaded into an explicit PyBullet client. Use :meth:`load`.
+
+    ``self.kin`` is the arm's Pinocchio kinematics in base coordinates; :meth:`fk` / :meth:`ik` work in the
+    world frame (``T_world_tool``). ``tool_link`` is the PyBullet index of the tool link, ``T_link_tool`` the
+    tool frame in it.
+    """
+
+    def __init__(self, client: int, body: int, spec: RobotSpec, T_world_base: np.ndarray, fixed: dict):
+        self.client, self.body, self.spec = client, body, spec
+        self.name = spec.name
+        self.T_world_base = np.array(T_world_base, dtype=float)
+        self.T_base_world = inv_pose(self.T_world_base)
+        self.fixed = dict(spec.fixed)
+        self.fixed.update(fixed)
+        self.joint_index: dict[str, int] = {}
+        self.link_index: dict[str, int] = {pb.getBodyInfo(body, physicsClientId=client)[0].decode(): -1}
+        for j in range(pb.getNumJoints(body, physicsClientId=client)):
+            info = pb.getJointInfo(body, j, physicsClientId=client)
+            self.joint_index[info[1].decode()] = j
+            self.link_index[info[12].decode()] = j
+        self.link_name = {v: k for k, v in self.link_index.items()}
+        self.arm_joints = [self.joint_index[n] for n in spec.arm_joints]
+        self.tool_link = self.link_index[spec.tool_link]
+        self.T_link_tool = np.array(spec.T_link_tool, dtype=float)
+        self.kin: ArmKinematics = spec.kinematics(fixed)
+        k = self.kin
+        vel = k.velocity_limits if spec.velocity_rad_s is None else spec.velocity_rad_s
+        acc = np.full(k.dof, DEFAULT_ACCEL_RAD_S2) if spec.acceleration_rad_s2 is None else spec.acceleration_rad_s2
+        self.limits = ArmLimits(k.lower.copy(), k.upper.copy(), k.continuous.copy(), np.array(vel, dtype=float),
+                                np.array(acc, dtype=float), k.effort_limits.copy())
+        self._gripper_table: tuple[np.ndarray, np.ndarray] | None = None
+
+    # ------------------------------------------------------------------ loading
+    @classmethod
+    def load(cls, client: int, spec: RobotSpec, T_world_base: np.ndarray | None = None, fixed: dict | None = None,
+             self_collision: bool = True, for_rendering: bool = False, urdf: Path | None = None) -> "Robot":
+        """Load the robot with a fixed base at ``T_world_base``, the held joints at the robot file's values
+        overridden by ``fixed`` (a task's, e.g. the PR2's torso height), the arm at its rest configuration.
+        ``for_rendering`` uses meshes with repaired normals; ``urdf`` replaces the robot file's URDF (the
+        collision URDF of :mod:`robots.collision`)."""
+        T = np.eye(4) if T_world_base is None else np.asarray(T_world_base, dtype=float)
+        p, q = pq_from_pose(T)
+        flags = pb.URDF_USE_SELF_COLLISION if self_collision else 0
+        f = Path(urdf or spec.urdf)
+        if for_rendering:
+            f = render_urdf(f)
+        with c_stdout_silenced():
+            body = pb.loadURDF(str(f), basePosition=p.tolist(), baseOrientation=q.tolist(),
+                               useFixedBase=True, flags=flags, physicsClientId=client)
+        robot = cls(client, body, spec, T, dict(fixed or {}))
+        if robot.fixed:
+            robot.set_joints(list(robot.fixed), list(robot.fixed.values()))
+        robot.set_arm(spec.rest)
+        if spec.gripper is not None:
+            robot.set_gripper(spec.gripper.max_opening_m)
+        return robot
+
+    def set_base(self, T_world_base: np.ndarray) -> None:
+        """Move the robot's base (a placement search tries many)."""
+        self.T_world_base = np.array(T_world_base, dtype=float)
+        self.T_base_world = inv_pose(self.T_world_base)
+        # PyBullet places a base by its centre of mass frame, not by the URDF link frame
+        dyn = pb.getDynamicsInfo(self.body, -1, physicsClientId=self.client)
+        p, q = pq_from_pose(self.T_world_base @ pose_from_pq(np.array(dyn[3]), np.array(dyn[4])))
+        pb.resetBasePositionAndOrientation(self.body, p.tolist(), q.tolist(), physicsClientId=self.client)
+
+    # ------------------------------------------------------------------ joints
+    def set_joint(self, name: str, value: float) -> None:
+        pb.resetJointState(self.body, self.joint_index[name], float(value), physicsClientId=self.client)
+
+    def set_joints(self, names, values) -> None:
+        idx = [self.joint_index[n] for n in names]
+        pb.resetJointStatesMultiDof(self.body, idx, [[float(v)] for v in values], physicsClientId=self.client)
+
+    def set_arm(self, q: np.ndarray) -> None:
+        """Set the arm joints (radians) without physics (one multi-dof call)."""
+        pb.resetJointStatesMultiDof(self.body, self.arm_joints, [[float(v)] for v in q], physicsClientId=self.client)
+
+    def get_arm(self) -> np.ndarray:
+        return np.array([s[0] for s in pb.getJointStates(self.body, self.arm_joints, physicsClientId=self.client)])
+
+    # ------------------------------------------------------------------ gripper
+    def gripper_values(self, opening_m: float) -> np.ndarray:
+        """The gripper joints' values that leave ``opening_m`` between the fingertips."""
+        g = self.spec.gripper
+        if g is None:
+            return np.zeros(0)
+        if g.mode is GripperMode.LINEAR:
+            return g.linear_values(min(opening_m, g.max_opening_m))
+        if self._gripper_table is None:
+            self._gripper_table = self._measure_gripper()
+        gaps, angles = self._gripper_table
+        return np.full(len(g.joints), float(np.interp(opening_m, gaps, angles)))
+
+    def _measure_gripper(self) -> tuple[np.ndarray, np.ndarray]:
+        """Fingertip gap (m) over the gripper joints' range (all joints at the same value), increasing."""
+        g = self.spec.gripper
+        angles = np.linspace(g.range[0], g.range[1], 23)
+        a_tip, b_tip = (self.link_index[n] for n in g.fingertips)
+        gaps = []
+        for a in angles:
+            self.set_joints(g.joints, [a] * len(g.joints))
+            cps = pb.getClosestPoints(self.body, self.body, 1.0, a_tip, b_tip, physicsClientId=self.client)
+            gaps.append(min(c[8] for c in cps) if cps else np.nan)
+        gaps = np.array(gaps)
+        ok = np.isfinite(gaps)
+        order = np.argsort(gaps[ok])
+        return gaps[ok][order], angles[ok][order]
+
+    def set_gripper(self, opening_m: float) -> None:
+        """Open the gripper so that ``opening_m`` (metres) separates the fingertips."""
+        if self.spec.gripper is not None and self.spec.gripper.joints:
+            self.set_joints(self.spec.gripper.joints, self.gripper_values(opening_m))
+
+    @property
+    def gripper_joints(self) -> list[int]:
+        g = self.spec.gripper
+        return [] if g is None else [self.joint_index[n] for n in g.joints]
+
+    # ------------------------------------------------------------------ kinematics
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """``T_world_tool`` for arm configuration ``q``."""
+        return self.T_world_base @ self.kin.fk(q)
+
+    def ik(self, T_world_tool: np.ndarray, rng: np.random.Generator, q_seed: np.ndarray | None = None,
+           cfg: IKConfig = IKConfig()) -> IKResult:
+        """IK of the arm to a world-frame tool pose; see :meth:`ArmKinematics.ik`."""
+        return self.kin.ik(self.T_base_world @ T_world_tool, rng, q_seed=q_seed, cfg=cfg)
+
+    def ik_or_raise(self, T_world_tool: np.ndarray, rng: np.random.Generator, what: str = "the target pose",
+                    q_seed: np.ndarray | None = None, cfg: IKConfig = IKConfig()) -> np.ndarray:
+        r = self.ik(T_world_tool, rng, q_seed=q_seed, cfg=cfg)
+        if not r.success:
+            raise IKError(f"IK failed for {what}: {r.pos_err_m * 100:.1f} cm and {np.degrees(r.rot_err_rad):.1f} deg "
+                          f"outside the reach of the {self.name} arm ({r.attempts} attempts)")
+        return r.q
+
+    def model(self) -> "ArmModel":
+        """The arm as a world-frame ``RobotModel`` (see :mod:`pipeline.planning.problem`)."""
+        return ArmModel(self.kin, self.T_world_base)
+
+    def tool_link_pose(self) -> np.ndarray:
+        """``T_world_link`` of the tool link as PyBullet computes it for the current joint state."""
+        s = pb.getLinkState(self.body, self.tool_link, computeForwardKinematics=True, physicsClientId=self.client)
+        return pose_from_pq(np.array(s[4]), np.array(s[5]))
+
+    def pybullet_tool_pose(self) -> np.ndarray:
+        """``T_world_tool`` as PyBullet computes it for the current joint state (for cross-checks)."""
+        return self.tool_link_pose() @ self.T_link_tool
+
+
+class ArmModel:
+    """World-frame kinematics of the arm for planners: ``fk``, ``jacobian`` (rows v; w in the world, of the
+    tool origin or a point given in tool coordinates), ``joint_origins`` and limits. No PyBullet client:
+    picklable."""
+
+    def __init__(self, kin: ArmKinematics, T_world_base: np.ndarray):
+        self.kin = kin
+        self.T_world_base = np.asarray(T_world_base, dtype=float)
+        self._R = self.T_world_base[:3, :3]
+        self.continuous = kin.continuous
+        # continuous joints get two turns, so that a planner never meets an artificial limit at +-pi while
+        # turning the wrist; the executed joint takes any angle
+        self.lower = np.where(kin.continuous, -2 * np.pi, kin.lower)
+        self.upper = np.where(kin.continuous, 2 * np.pi, kin.upper)
+        self.velocity_limits = kin.velocity_limits
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        return self.T_world_base @ self.kin.fk(q)
+
+    def jacobian(self, q: np.ndarray, point_tool: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        J, T = self.kin.jacobian(q, point_tool)
+        Jw = np.empty_like(J)
+        Jw[:3] = self._R @ J[:3]
+        Jw[3:] = self._R @ J[3:]
+        return Jw, self.T_world_base @ T
+
+    def joint_origins(self, q: np.ndarray) -> np.ndarray:
+        return self.kin.joint_origins(q) @ self._R.T + self.T_world_base[:3, 3]
