@@ -281,7 +281,7 @@ class _Monitor:
                 arm_hit = True
                 depth = max(0.0, -cp[8])
                 self.max_arm_pen = max(self.max_arm_pen, depth)
-                self._record(f"pr2/{robot.link_name.get(cp[3], cp[3])}-{scene.names.get(cp[2], cp[2])}", cp,
+                self._record(f"{robot.name}/{robot.link_name.get(cp[3], cp[3])}-{scene.names.get(cp[2], cp[2])}", cp,
                              depth, False)
         if phase is Phase.RELEASED:
             self.release_contact_steps += arm_hit

@@ -1,4 +1,4 @@
-"""Can the PR2 reach the learned guiding TSRs? Sample each TSR, IK the samples with the task's grasp
+"""Can the robot reach the learned guiding TSRs? Sample each TSR, IK the samples with the task's grasp
 (paper Section 4.2's reachability check, done after learning)."""
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ def tsr_reachability(task, learned, rng: np.random.Generator, n_samples: int = 4
                 if not any(reachable(T, tries=15) for T in core):
                     raise ReachabilityError(
                         f"{task.name}: the guiding TSR of segment [{s}, {e}) (t = {learned.times_s[s]:.2f}-"
-                        f"{learned.times_s[min(e, len(learned.times_s) - 1)]:.2f} s) is out of the PR2's reach: "
+                        f"{learned.times_s[min(e, len(learned.times_s) - 1)]:.2f} s) is out of the {robot.name} arm's reach: "
                         f"none of its demonstrated poses has a collision-free IK solution; move the robot base "
                         f"or the scene")
         return out

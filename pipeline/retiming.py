@@ -249,10 +249,11 @@ def _validated(tr: Trajectory, validate, attempts: list) -> Trajectory:
 
 
 def retime(path: np.ndarray, velocity_limits: np.ndarray, cfg: RetimeConfig = RetimeConfig(), validate=None,
-           lower=None, upper=None, continuous=None) -> Trajectory:
+           lower=None, upper=None, continuous=None, accel_limits: np.ndarray | None = None) -> Trajectory:
     """Time-parametrize a joint path (N, dof). ``validate(q_samples) -> (ok, reason)`` re-checks the
     geometry on the samples (e.g. :func:`validate_path` on every 10th sample); toppra's spline is refined,
-    and finally replaced by rest-to-rest pieces, until it passes. Raises :class:`RetimingError`."""
+    and finally replaced by rest-to-rest pieces, until it passes. ``accel_limits`` (dof,), rad/s^2 (the
+    robot file's), replace ``cfg.accel_rad_s2``. Raises :class:`RetimingError`."""
     try:
         retimer = Retimer(cfg.retimer)
     except ValueError:
@@ -262,7 +263,7 @@ def retime(path: np.ndarray, velocity_limits: np.ndarray, cfg: RetimeConfig = Re
         raise RetimingError("the path has fewer than two distinct configurations")
     dof = path.shape[1]
     v = np.broadcast_to(np.asarray(velocity_limits, dtype=float) * cfg.velocity_scale, (dof,)).copy()
-    a = np.full(dof, cfg.accel_rad_s2)
+    a = np.full(dof, cfg.accel_rad_s2) if accel_limits is None else np.broadcast_to(np.asarray(accel_limits, dtype=float), (dof,)).copy()
     j = np.full(dof, cfg.jerk_rad_s3)
     meta = {"n_waypoints": len(path)}
     attempts: list = []

@@ -195,7 +195,7 @@ def _plan_and_retime(task, learned, cfg: RunConfig, out: Path, rep: RunReport, c
         planned_T = np.array([object_pose(prob, q) for q in res.path])
         L = tp.scene.robot.limits
         traj = retime(res.path, L.velocity, RetimeConfig(retimer=cfg.retimer), validate=corridor,
-                      lower=L.lower, upper=L.upper, continuous=L.continuous)
+                      lower=L.lower, upper=L.upper, continuous=L.continuous, accel_limits=L.acceleration)
     finally:
         pb.disconnect(c)
     _write_trajectory(out / "trajectory.csv", traj)

@@ -2,40 +2,25 @@
 
 One ``performCollisionDetection`` plus filtered ``getContactPoints`` per check. Pairs that cannot matter
 are filtered once at construction: links that never move relative to each other, adjacent links, and
-self-collision pairs that sampling shows never (or always) collide. The pairs are found per robot file by
-sampling and cached (``robots/data/<robot>_self_collision_pairs.json`` for the built-in robots).
+self-collision pairs that sampling shows never (or always) collide (:mod:`robots.self_collision`, which
+also decomposes the links whose convex hulls overlap falsely).
 """
 from __future__ import annotations
 
-import json
 import logging
-import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
 from pipeline.bullet import pb
 from mocap_io.transforms import pq_from_pose
-from pipeline.paths import user_cache_dir
 from .robot import Robot
+from .self_collision import MeshConfirmer, arm_links, collision_links, self_collision_pairs
 
-__all__ = ["CollisionChecker", "Contact", "PyBulletArmChecker", "self_collision_pairs", "DELIBERATE_DISABLED"]
+__all__ = ["CollisionChecker", "Contact", "PyBulletArmChecker"]
 
 log = logging.getLogger(__name__)
-
-#: pairs whose convex hulls overlap in reachable poses while the real links cannot touch
-DELIBERATE_DISABLED = [("r_upper_arm_link", "r_forearm_link"), ("r_upper_arm_link", "r_forearm_roll_link"),
-                       ("r_upper_arm_link", "r_elbow_flex_link"), ("r_upper_arm_roll_link", "r_elbow_flex_link"),
-                       ("r_forearm_link", "r_gripper_l_finger_link"), ("r_forearm_link", "r_gripper_r_finger_link"),
-                       ("r_forearm_link", "r_gripper_l_finger_tip_link"), ("r_forearm_link", "r_gripper_r_finger_tip_link")]
-DATA_DIR = Path(__file__).parent / "data"
-
-
-def pairs_data_file(robot_name: str) -> Path:
-    """The package data file of a built-in robot's sampled self-collision pairs."""
-    return DATA_DIR / f"{robot_name}_self_collision_pairs.json"
 
 
 @runtime_checkable
@@ -53,102 +38,6 @@ class Contact:
     b: str
     depth_m: float
     position: tuple
-
-
-def _arm_links(robot: Robot) -> list[int]:
-    """Links moved by the arm joints (everything distal to the first arm joint)."""
-    first = robot.arm_joints[0]
-    out = []
-    for j in range(pb.getNumJoints(robot.body, physicsClientId=robot.client)):
-        k = j
-        while k >= 0:
-            if k == first:
-                out.append(j)
-                break
-            k = pb.getJointInfo(robot.body, k, physicsClientId=robot.client)[16]
-    return out
-
-
-def _collision_links(robot: Robot) -> list[int]:
-    out = []
-    for j in [-1] + list(range(pb.getNumJoints(robot.body, physicsClientId=robot.client))):
-        if pb.getCollisionShapeData(robot.body, j, physicsClientId=robot.client):
-            out.append(j)
-    return out
-
-
-def self_collision_pairs(robot: Robot, n_samples: int = 3000, seed: int = 0, recompute: bool = False) -> dict:
-    """Arm self-collision pairs to check, found once by sampling and cached.
-
-    Returns ``{"check": [[link_a, link_b], ...], "disabled": {...reason: pairs}}`` by link name. The cache
-    is the package data file when its key (the robot file's digest) matches, else
-    ``$XDG_CACHE_HOME/lfd_pr2/``. The held joints that a task may set (``[collision] sample_fixed``) are
-    sampled over their limits too.
-    """
-    spec = robot.spec
-    key = {"robot_digest": spec.digest, "n_samples": n_samples, "seed": seed}
-    user = user_cache_dir(f"{spec.name}_{spec.digest}_self_collision_pairs.json")
-    if not recompute:
-        for f in (pairs_data_file(spec.name), user):
-            try:
-                d = json.loads(f.read_text())
-                if d.get("key") == key:
-                    return d
-            except (OSError, ValueError):
-                pass
-    c, body = robot.client, robot.body
-    arm = set(_arm_links(robot))
-    links = _collision_links(robot)
-    name = robot.link_name
-    parent = {j: pb.getJointInfo(body, j, physicsClientId=c)[16] for j in links if j >= 0}
-    pairs = [(a, b) for i, a in enumerate(links) for b in links[i + 1:] if (a in arm) != (b in arm) or (a in arm and b in arm)]
-    adjacent = {(a, b) for a, b in pairs if parent.get(a) == b or parent.get(b) == a}
-    rng = np.random.default_rng(seed)
-    counts = {p: 0 for p in pairs}
-    q0 = robot.get_arm()
-    vary = {n: pb.getJointInfo(body, robot.joint_index[n], physicsClientId=c)[8:10] for n in spec.sample_fixed}
-    for _ in range(n_samples):
-        robot.set_arm(robot.kin.random_q(rng))
-        for n, (lo, hi) in vary.items():
-            robot.set_joint(n, rng.uniform(lo, hi))
-        pb.performCollisionDetection(physicsClientId=c)
-        hit = set()
-        for cp in pb.getContactPoints(body, body, physicsClientId=c):
-            if cp[8] < 0:
-                a, b = sorted((cp[3], cp[4]))
-                hit.add((a, b))
-        for p in hit:
-            if p in counts:
-                counts[p] += 1
-    robot.set_arm(q0)
-    for n in vary:
-        robot.set_joint(n, robot.fixed.get(n, 0.0))
-    deliberate = {tuple(sorted(p)) for p in DELIBERATE_DISABLED}
-    check, never, always, adj, delib = [], [], [], [], []
-    for (a, b), n in counts.items():
-        nm = tuple(sorted((name[a], name[b])))
-        if nm in deliberate:
-            delib.append(nm)
-        elif (a, b) in adjacent:
-            adj.append(nm)
-        elif n == 0:
-            never.append(nm)
-        elif n >= 0.95 * n_samples:
-            always.append(nm)
-        else:
-            check.append(nm)
-    d = {"key": key, "check": sorted(check),
-         "disabled": {"adjacent": sorted(adj), "never_in_samples": sorted(never),
-                      "always_in_samples": sorted(always), "deliberate": sorted(delib)},
-         "counts": {f"{name[a]}|{name[b]}": n for (a, b), n in counts.items() if n}}
-    try:
-        user.parent.mkdir(parents=True, exist_ok=True)
-        tmp = user.with_suffix(".tmp")
-        tmp.write_text(json.dumps(d, indent=1))
-        os.replace(tmp, user)
-    except OSError as e:
-        log.warning("could not cache self-collision pairs in %s: %s", user, e)
-    return d
 
 
 class PyBulletArmChecker:
@@ -176,11 +65,13 @@ class PyBulletArmChecker:
         self.names = dict(names or {})  # body id -> name, for contact reports
         self.n_checks = 0
         c, body = self.client, robot.body
-        self.arm_links = set(_arm_links(robot))
-        self._links = _collision_links(robot)
-        pairs = pairs or self_collision_pairs(robot)
+        self.arm_links = set(arm_links(robot))
+        self._links = collision_links(robot)
+        pairs = pairs or self_collision_pairs(robot.spec)
         idx = robot.link_index
-        keep = {tuple(sorted((idx[a], idx[b]))) for a, b in pairs["check"]}
+        confirm = pairs.get("confirm_on_meshes", [])
+        keep = {tuple(sorted((idx[a], idx[b]))) for a, b in list(pairs["check"]) + list(confirm)}
+        self.confirmer = MeshConfirmer(robot, confirm) if confirm else None
         # self pairs: only those in `keep`
         for i, a in enumerate(self._links):
             for b in self._links[i + 1:]:
@@ -221,9 +112,10 @@ class PyBulletArmChecker:
         pb.performCollisionDetection(physicsClientId=self.client)
         out = []
         seen = set()
+        real: dict = {}
         for b in self._watched:
             for cp in pb.getContactPoints(bodyA=b, physicsClientId=self.client):
-                if cp[8] < -self.tol and cp[2] in self._others:
+                if cp[8] < -self.tol and cp[2] in self._others and self._real(cp, real):
                     key = (cp[1], cp[3], cp[2], cp[4])
                     if key in seen:
                         continue
@@ -240,11 +132,24 @@ class PyBulletArmChecker:
         self.set_configuration(q)
         pb.performCollisionDetection(physicsClientId=self.client)
         lim = -(self.tol if tol_m is None else tol_m)
+        real: dict = {}
         for b in self._watched:
             for cp in pb.getContactPoints(bodyA=b, physicsClientId=self.client):
-                if cp[8] < lim and cp[2] in self._others:
+                if cp[8] < lim and cp[2] in self._others and self._real(cp, real):
                     return True
         return False
+
+    def _real(self, cp, memo: dict) -> bool:
+        """A contact counts unless it is between the hulls of a falsely overlapping self pair whose real
+        meshes do not meet (asked once per pair and check)."""
+        if self.confirmer is None or cp[1] != cp[2] or cp[1] != self.robot.body:
+            return True
+        p = (cp[3], cp[4]) if cp[3] < cp[4] else (cp[4], cp[3])
+        if p not in self.confirmer.pairs:
+            return True
+        if p not in memo:
+            memo[p] = self.confirmer.real(*p)
+        return memo[p]
 
     def clearance(self, q: np.ndarray, max_m: float) -> float:
         """Distance (m) from the arm links and the attached object to the environment bodies at q, capped
@@ -282,8 +187,3 @@ class PyBulletArmChecker:
         n = self.names.get(body) or pb.getBodyInfo(body, physicsClientId=self.client)[1].decode() or f"body{body}"
         return n if link < 0 else f"{n}/{link}"
 
-
-def collision_urdf(spec) -> Path:
-    """The URDF that collision checking loads for robot ``spec``: its own, or (once the sampled pairs name
-    links whose convex hulls overlap falsely) a copy with those links' meshes decomposed."""
-    return spec.urdf

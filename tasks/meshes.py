@@ -15,22 +15,19 @@ Meshes are read with trimesh.
 """
 from __future__ import annotations
 
-import hashlib
 import logging
 import time
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 import trimesh
 from scipy.spatial import ConvexHull, QhullError
 
-from mocap_io.atomic import atomic_write_npz
 from mocap_io.transforms import make_pose, rpy_to_matrix
+from pipeline.convex import coacd_pieces
 from pipeline.errors import InputError
-from pipeline.paths import user_cache_dir
 from .geometry import Body
 
 __all__ = ["UNITS_M", "MeshFileError", "DecompositionReport", "load_body", "decomposition_deviation"]
@@ -224,29 +221,6 @@ def _urdf_mesh(mesh, urdf: Path, T_c: np.ndarray, where: str) -> list[trimesh.Tr
     return out
 
 
-def _mesh_key(m: trimesh.Trimesh, threshold: float) -> str:
-    h = hashlib.sha256()
-    h.update(np.ascontiguousarray(np.round(m.vertices, 9)).tobytes())
-    h.update(np.ascontiguousarray(m.faces, dtype=np.int64).tobytes())
-    h.update(f"{threshold}|{metadata.version('coacd')}".encode())
-    return h.hexdigest()[:24]
-
-
-def _coacd_pieces(m: trimesh.Trimesh, threshold: float) -> tuple[list[np.ndarray], bool]:
-    """CoACD's convex pieces of one mesh (vertex arrays), from the cache when it has them."""
-    import coacd  # noqa: PLC0415  (native library, 0.3 s to import; only loaded for a concave mesh)
-    path = user_cache_dir("coacd") / f"{_mesh_key(m, threshold)}.npz"
-    if path.exists():
-        with np.load(path) as z:
-            return [z[k] for k in sorted(z.files, key=lambda s: int(s[1:]))], True
-    coacd.set_log_level("error")
-    parts = coacd.run_coacd(coacd.Mesh(np.asarray(m.vertices), np.asarray(m.faces)), threshold=threshold, seed=0)
-    pieces = [np.asarray(v, dtype=float) for v, _f in parts]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_npz(path, **{f"p{i}": p for i, p in enumerate(pieces)})
-    return pieces, False
-
-
 def _hull_planes(pieces: list[np.ndarray]) -> list[np.ndarray]:
     return [ConvexHull(p).equations for p in pieces]
 
@@ -291,7 +265,7 @@ def _convex_pieces(parts: list[trimesh.Trimesh], max_deviation_m: float, where: 
     for thr in COACD_THRESHOLDS:
         pieces, cached = list(convex), True
         for g in concave:
-            got, hit = _coacd_pieces(g, thr)
+            got, hit = coacd_pieces(g.vertices, g.faces, thr)
             pieces += got
             cached &= hit
         excess, gap = decomposition_deviation(parts, pieces)

@@ -1,4 +1,4 @@
-"""Can the PR2 do the task? IK of start and goal with the grasp, collision checks, and IK along the
+"""Can the robot do the task? IK of start and goal with the grasp, collision checks, and IK along the
 demonstrated path with each solution close to its neighbour's (a continuous arm motion exists)."""
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ def joint_distance(q0: np.ndarray, q1: np.ndarray, continuous: np.ndarray) -> fl
 
 @dataclass(frozen=True)
 class ReachReport:
-    """``qs`` (N, 7) IK solutions along ``T_world_obj`` (N, 4, 4); NaN rows failed."""
+    """``qs`` (N, dof) IK solutions along ``T_world_obj`` (N, 4, 4); NaN rows failed."""
 
     qs: np.ndarray
     ok: np.ndarray
@@ -73,7 +73,7 @@ def track_path(scene: Scene, T_world_obj: np.ndarray, q_start: np.ndarray, rng: 
     solution kept. Arm collisions (robot vs scene, self) are counted, object contacts are not."""
     task, robot = scene.task, scene.robot
     n = len(T_world_obj)
-    qs = np.full((n, 7), np.nan)
+    qs = np.full((n, robot.kin.dof), np.nan)
     ok = np.zeros(n, dtype=bool)
     q_prev = np.asarray(q_start, dtype=float)
     steps = np.zeros(n)

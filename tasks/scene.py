@@ -8,7 +8,7 @@ import numpy as np
 
 from pipeline.bullet import pb
 from mocap_io.transforms import pq_from_pose
-from robots.collision import PyBulletArmChecker, collision_urdf
+from robots.collision import PyBulletArmChecker
 from robots.robot import Robot
 from robots.robot_file import resolve_robot
 from .geometry import Body, create_body
@@ -163,8 +163,7 @@ def build_scene(task: Task, client: int, with_robot: bool = False, attach: bool 
         if ped is not None:
             obst.append(ped)
             names[ped] = "pedestal"
-        robot = Robot.load(client, spec, task.T_world_base, task.robot.joints, for_rendering=for_rendering,
-                           urdf=collision_urdf(spec))
+        robot = Robot.load(client, spec, task.T_world_base, task.robot.joints, for_rendering=for_rendering)
         robot.set_gripper(task.gripper_opening_m)
         scene.robot = robot
         scene.checker = PyBulletArmChecker(robot, scene.env, moving if attach else None,

@@ -1,4 +1,4 @@
-"""A task's picture: the scene with the PR2 holding the object at the start, the goal as a green ghost,
+"""A task's picture: the scene with the robot holding the object at the start, the goal as a green ghost,
 and the demonstrated path drawn as a line of object poses; an overview and a close-up of the passage."""
 from __future__ import annotations
 
@@ -100,7 +100,7 @@ def task_picture(task: Task, rng: np.random.Generator, width: int = 800, height:
                             collision=False)
         path, T_mouth = _demo_path(task, T_ref_path, mouth_index)
         views = []
-        for cam, axis_len, every, title in ((task.camera, 0.03, 60, "overview: PR2 at the start, goal in green"),
+        for cam, axis_len, every, title in ((task.camera, 0.03, 60, f"overview: {scene.robot.name} at the start, goal in green"),
                                              (task.close_camera, 0.012, 25,
                                               "close-up: object at the passage mouth (robot hidden)")):
             if cam is task.close_camera:  # the gripper and the ghost would hide the passage

@@ -33,7 +33,7 @@ from ..planning.api import METHODS
 from .planning import trial_row
 from .report import COLUMNS
 
-__all__ = ["BenchmarkConfig", "QUICK", "run_benchmark", "read_trials", "trial_plan", "TRIALS_FILE"]
+__all__ = ["BenchmarkConfig", "QUICK", "run_benchmark", "read_trials", "trial_plan", "TRIALS_FILE", "DEFAULT_ROBOT"]
 
 log = logging.getLogger(__name__)
 TRIALS_FILE = "trials.parquet"
@@ -45,6 +45,7 @@ class BenchmarkConfig:
 
     tasks: tuple | None = None
     methods: tuple | None = None
+    robots: tuple | None = None  # None: the PR2, the paper's robot
     trials: int = 50  # seeds seed0 .. seed0 + trials - 1 per task and method (the paper: 50)
     timeout_s: float = 180.0  # per trial (the paper: 3 min for its method; 30 min for the baselines)
     seed0: int = 0
@@ -63,20 +64,26 @@ def all_methods() -> tuple:
     return tuple(m for m, _ in COLUMNS)
 
 
-def trial_plan(cfg: BenchmarkConfig, extra: dict | None = None) -> list[tuple[str, str, int]]:
-    """The (task, method, seed) trials of a configuration, in submission order (seed-major, so that an
-    interrupted run has covered every task and method about equally). ``extra``: method -> tasks added."""
+DEFAULT_ROBOT = "pr2"
+
+
+def trial_plan(cfg: BenchmarkConfig, extra: dict | None = None) -> list[tuple[str, str, int, str]]:
+    """The (task, method, seed, robot) trials of a configuration, in submission order (seed-major, so that
+    an interrupted run has covered every task, method and robot about equally). ``extra``: method -> tasks
+    added."""
     tasks = list(cfg.tasks or TASK_NAMES)
     methods = list(cfg.methods or all_methods())
+    robots = list(cfg.robots or (DEFAULT_ROBOT,))
     out = []
     for s in range(cfg.seed0, cfg.seed0 + cfg.trials):
-        for t in tasks:
-            for m in methods:
-                out.append((t, m, s))
-        for m, ts in (extra or {}).items():
-            for t in ts:
-                if m not in methods and t in tasks:
-                    out.append((t, m, s))
+        for r in robots:
+            for t in tasks:
+                for m in methods:
+                    out.append((t, m, s, r))
+            for m, ts in (extra or {}).items():
+                for t in ts:
+                    if m not in methods and t in tasks:
+                        out.append((t, m, s, r))
     return out
 
 
@@ -90,7 +97,12 @@ def read_trials(out_dir: Path) -> pd.DataFrame:
     except FileNotFoundError:
         return pd.DataFrame()
     try:
-        return pd.read_parquet(io.BytesIO(data))
+        df = pd.read_parquet(io.BytesIO(data))
+        if len(df) and "robot" not in df:  # rows from before robots were a column: the PR2's
+            df["robot"] = DEFAULT_ROBOT
+        elif len(df):
+            df["robot"] = df["robot"].fillna(DEFAULT_ROBOT)
+        return df
     except Exception as e:  # a foreign or damaged file: never overwrite it silently
         raise PipelineError(f"{f}: cannot be read as the benchmark's trials table ({e}); move it away or pick "
                             "another --out") from e
@@ -135,15 +147,16 @@ def steal_share(a, b) -> float | None:
     return round((b[0] - a[0]) / (b[1] - a[1]), 3)
 
 
-def _worker_trial(task_name: str, method: str, seed: int, timeout_s: float, learned, meta: dict) -> dict:
+def _worker_trial(task_name: str, method: str, seed: int, timeout_s: float, learned, meta: dict,
+                  robot: str = DEFAULT_ROBOT) -> dict:
     """Runs on a Dask worker: one trial, with the worker's address, the machine's CPU steal share during the
     trial and the run's metadata."""
     t0 = time.perf_counter()
     c0 = cpu_times()
     try:
-        row = trial_row(task_name, method, seed, timeout_s, learned)
+        row = trial_row(task_name, method, seed, timeout_s, learned, robot)
     except Exception as e:  # a bug or a bad scene must not take the whole benchmark down: it is a row
-        row = {"task": task_name, "method": method, "seed": seed, "status": "error",
+        row = {"task": task_name, "method": method, "seed": seed, "robot": robot, "status": "error",
                "reason": f"{type(e).__name__}: {e}", "time_s": round(time.perf_counter() - t0, 3)}
     try:
         row["worker"] = get_worker().address
@@ -184,9 +197,15 @@ def run_benchmark(cfg: BenchmarkConfig, out_dir: Path, scheduler: str | None = N
     names = {}
     for t in cfg.tasks or TASK_NAMES:
         try:
-            names[t] = resolve_task(t).name
+            task = resolve_task(t)
         except PipelineError as e:
             raise PipelineError(f"--tasks: {e}") from e
+        names[t] = task.name
+        for r in cfg.robots or ():
+            try:
+                task.for_robot(r)
+            except PipelineError as e:
+                raise PipelineError(f"--robots: {e}") from e
     for m in cfg.methods or ():
         if m not in METHODS:
             raise PipelineError(f"--methods: unknown method {m!r} (known: {', '.join(METHODS)})")
@@ -196,12 +215,12 @@ def run_benchmark(cfg: BenchmarkConfig, out_dir: Path, scheduler: str | None = N
     out_dir.mkdir(parents=True, exist_ok=True)
     old = read_trials(out_dir)
     rows = old.to_dict("records") if len(old) else []
-    done = {(r["task"], r["method"], int(r["seed"])) for r in rows}
-    todo = [k for k in trial_plan(cfg, extra) if (names.get(k[0], k[0]), k[1], k[2]) not in done]
+    done = {(r["task"], r["method"], int(r["seed"]), r["robot"]) for r in rows}
+    todo = [k for k in trial_plan(cfg, extra) if (names.get(k[0], k[0]), k[1], k[2], k[3]) not in done]
     say(f"{len(done)} trials already in {out_dir / TRIALS_FILE}; {len(todo)} to run")
     if not todo:
         return pd.DataFrame(rows)
-    learned = learned_for_tasks(sorted({t for t, _, _ in todo}), cfg, say)
+    learned = learned_for_tasks(sorted({k[0] for k in todo}), cfg, say)
     meta = {"version": VERSION, "commit": git_commit()}
     client, cluster = _cluster(scheduler, workers)
     try:
@@ -210,10 +229,10 @@ def run_benchmark(cfg: BenchmarkConfig, out_dir: Path, scheduler: str | None = N
         for paper, lc in learned.items():
             shipped[paper] = client.scatter(lc, broadcast=True)
         futures = []
-        for t, m, s in todo:
+        for t, m, s, r in todo:
             paper = resolve_task(t).learn_task.name
-            futures.append(client.submit(_worker_trial, t, m, s, cfg.timeout_s, shipped[paper], meta, pure=False,
-                                         key=f"trial-{t}-{m}-{s}-{time.time_ns()}"))
+            futures.append(client.submit(_worker_trial, t, m, s, cfg.timeout_s, shipped[paper], meta, r, pure=False,
+                                         key=f"trial-{r}-{t}-{m}-{s}-{time.time_ns()}"))
         try:
             for k, fut in enumerate(as_completed(futures), 1):
                 row = fut.result()

@@ -27,20 +27,22 @@ __all__ = ["trial_row", "check_cost_us", "breakdown", "breakdown_markdown", "mac
 _CACHE: dict = {}  # per worker process: task name -> (client, scene), kept between trials
 
 
-def trial_row(task_spec: str, method: str, seed: int, timeout_s: float, learned) -> dict:
+def trial_row(task_spec: str, method: str, seed: int, timeout_s: float, learned, robot: str | None = None) -> dict:
     """One planning trial (:func:`plan_task` on this process's cached scene of the task: a built-in name or
-    a task file) as a result row, with the raw cost of one collision check measured on the same problem."""
-    task = resolve_task(task_spec)
+    a task file, done by ``robot``, the task's default when None) as a result row, with the raw cost of one
+    collision check measured on the same problem."""
+    task = resolve_task(task_spec).for_robot(robot)
     if learned is not None:
         task = with_demo_endpoints(task, learned.T_ref_obj)
-    if task_spec not in _CACHE:
+    key = (task_spec, task.robot.name)
+    if key not in _CACHE:
         c = pb.connect(pb.DIRECT)
-        _CACHE[task_spec] = (c, build_scene(task, c, with_robot=True))
-    _, scene = _CACHE[task_spec]
+        _CACHE[key] = (c, build_scene(task, c, with_robot=True))
+    _, scene = _CACHE[key]
     tp = plan_task(task, learned, method, replace(CBiRRTConfig(), timeout_s=timeout_s), seed=seed, scene=scene)
     res = tp.result
     c, t = res.stats.get("counts", {}), res.stats.get("times_s", {})
-    return {"task": task.name, "method": method, "seed": seed, "status": res.status, "reason": res.reason,
+    return {"task": task.name, "method": method, "seed": seed, "robot": task.robot.name, "status": res.status, "reason": res.reason,
             "time_s": round(res.time_s, 3), "n_waypoints": 0 if res.path is None else len(res.path),
             "validation_checks": res.stats.get("validation", {}).get("n_checks", 0),
             "collision_checks": c.get("collision_check", 0), "check_time_s": t.get("collision_check", 0.0),
@@ -71,7 +73,8 @@ def planned_trajectory(task, learned: LearnedConstraints, seed: int = 0, timeout
         if tp.result.status is not PlanStatus.SUCCESS:
             return None
         L = tp.scene.robot.limits
-        return retime(tp.result.path, L.velocity, RetimeConfig(), lower=L.lower, upper=L.upper, continuous=L.continuous)
+        return retime(tp.result.path, L.velocity, RetimeConfig(), lower=L.lower, upper=L.upper, continuous=L.continuous,
+                      accel_limits=L.acceleration)
     finally:
         pb.disconnect(c)
 
@@ -93,10 +96,12 @@ def breakdown(df: pd.DataFrame) -> pd.DataFrame:
     time spent in collision checks, clearance queries, projection and IK, with the raw cost of one check
     (measured beside each trial) against its cost inside the planner."""
     ok = df[df["status"] == PlanStatus.SUCCESS.value]
+    if "robot" not in ok:
+        ok = ok.assign(robot="pr2")
     rows = []
-    for (task, method), d in ok.groupby(["task", "method"], sort=False):
+    for (robot, task, method), d in ok.groupby(["robot", "task", "method"], sort=False):
         T = float(d["time_s"].sum())
-        rows.append({"task": task, "method": method, "n": len(d), "median_s": float(d["time_s"].median()),
+        rows.append({"robot": robot, "task": task, "method": method, "n": len(d), "median_s": float(d["time_s"].median()),
                      "checks_share": float(d["check_time_s"].sum()) / T,
                      "clearance_share": float(d["clearance_time_s"].sum()) / T,
                      "projection_share": float(d["projection_time_s"].sum()) / T,
@@ -108,10 +113,10 @@ def breakdown(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def breakdown_markdown(b: pd.DataFrame) -> str:
-    lines = ["| task | method | solved | median s | checks | clearance queries | projection | IK | median checks "
-             "| raw check us | check us in planner |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| robot | task | method | solved | median s | checks | clearance queries | projection | IK | median checks "
+             "| raw check us | check us in planner |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in b.itertuples():
-        lines.append(f"| {r.task} | {r.method} | {r.n} | {r.median_s:.2f} | {r.checks_share:.0%} | "
+        lines.append(f"| {r.robot} | {r.task} | {r.method} | {r.n} | {r.median_s:.2f} | {r.checks_share:.0%} | "
                      f"{r.clearance_share:.0%} | {r.projection_share:.0%} | {r.ik_share:.0%} | {r.median_checks:.0f} | "
                      f"{r.raw_check_us:.0f} | {r.check_us_in_planner:.0f} |")
     return "\n".join(lines) + "\n"

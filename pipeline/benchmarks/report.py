@@ -25,7 +25,7 @@ import pandas as pd  # noqa: E402
 from mocap_io.atomic import atomic_write_bytes, atomic_write_text
 from .planning import breakdown, breakdown_markdown
 
-__all__ = ["summary_frame", "table1", "table2", "transfer_table", "plot_times", "write_reports",
+__all__ = ["summary_frame", "table1", "table2", "transfer_table", "robots_table", "plot_times", "write_reports",
            "PAPER_TASKS", "TRANSFER_TASKS", "PAPER_TRANSFER_S"]
 
 PAPER_TASKS = ("unhang_tire", "hang_tire", "remove_nut", "insert_nut", "retrieve_cup")
@@ -65,15 +65,25 @@ def paper_time(task: str, method: str) -> tuple | None:
 CUP_TASKS = ("retrieve_cup", "retrieve_cup_obstacle")
 
 
+PAPER_ROBOT = "pr2"
+
+
+def _with_robot(df: pd.DataFrame) -> pd.DataFrame:
+    if "robot" not in df:
+        df = df.assign(robot=PAPER_ROBOT)
+    return df.assign(robot=df["robot"].fillna(PAPER_ROBOT))
+
+
 def summary_frame(df: pd.DataFrame) -> pd.DataFrame:
-    """Per (task, method): trials, successes, not-applicable count, errors, timeout, and the planning time
-    of the successful trials (mean, std, median, max)."""
+    """Per (robot, task, method): trials, successes, not-applicable count, errors, timeout, and the planning
+    time of the successful trials (mean, std, median, max)."""
     if df.empty:
         return pd.DataFrame()
+    df = _with_robot(df)
     rows = []
-    for (t, m), g in df.groupby(["task", "method"], sort=False):
+    for (r, t, m), g in df.groupby(["robot", "task", "method"], sort=False):
         ok = g[g["status"] == "success"]["time_s"].astype(float).to_numpy()
-        rows.append({"task": t, "method": m, "n": len(g), "success": int((g["status"] == "success").sum()),
+        rows.append({"robot": r, "task": t, "method": m, "n": len(g), "success": int((g["status"] == "success").sum()),
                      "not_applicable": int((g["status"] == "not_applicable").sum()),
                      "errors": int((g["status"] == "error").sum()),
                      "timeout_s": float(g["timeout_s"].max()) if "timeout_s" in g else float("nan"),
@@ -143,6 +153,25 @@ def _speedup(s: pd.DataFrame, task: str) -> str:
         return ""
     x = p[0] / r.iloc[0]["mean_s"]
     return f"{x:.1f}x faster" if x >= 1 else f"{1 / x:.1f}x slower"
+
+
+def robots_table(s: pd.DataFrame, method: str = "cbirrt-guiding-pose") -> str:
+    """The method on every task, one column per robot: success count and median (mean) planning time."""
+    robots = sorted(set(s["robot"]), key=lambda r: (r != PAPER_ROBOT, r)) if len(s) else []
+    lines = ["| task | " + " | ".join(f"{r}: solved | {r}: median (mean) s" for r in robots) + " |",
+             "|---|" + "---|---|" * len(robots)]
+    for t in PAPER_TASKS + TRANSFER_TASKS + tuple(sorted(set(s["task"]) - set(PAPER_TASKS + TRANSFER_TASKS)) if len(s) else ()):
+        cells = []
+        for r in robots:
+            g = s[(s["robot"] == r) & (s["task"] == t) & (s["method"] == method)]
+            if g.empty:
+                cells += ["not run", ""]
+                continue
+            g = g.iloc[0]
+            cells += [f"{g['success']}/{g['n']}", "-" if g["success"] == 0 else f"{g['median_s']:.2f} ({g['mean_s']:.2f})"]
+        if any(c != "not run" for c in cells[::2]):
+            lines.append(f"| {t} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def transfer_table(s: pd.DataFrame) -> str:
@@ -222,8 +251,11 @@ def write_reports(df: pd.DataFrame, out_dir: Path, label: str = "") -> dict:
     """``table1.md``, ``table2.md``, ``transfer.md``, ``summary.csv``, ``breakdown.md`` (where planning time
     goes) and ``times.png`` in ``out_dir``."""
     out_dir = Path(out_dir)
-    s = summary_frame(df)
-    prov = _provenance(df)
+    df = _with_robot(df) if len(df) else df
+    s_all = summary_frame(df)
+    s = s_all[s_all["robot"] == PAPER_ROBOT] if len(s_all) else s_all  # the paper's tables: its robot
+    paper_df = df[df["robot"] == PAPER_ROBOT] if len(df) else df
+    prov = _provenance(paper_df if len(paper_df) else df)
     note = f"\n{label}\n" if label else ""
     files = {
         "table1": atomic_write_text(out_dir / "table1.md", "# Table 1: success count per task and planner\n\n"
@@ -235,14 +267,19 @@ def write_reports(df: pd.DataFrame, out_dir: Path, label: str = "") -> dict:
                                     f"\n{prov}\n"),
         "transfer": atomic_write_text(out_dir / "transfer.md", "# Section 5.3: transfer tasks\n\n" + note + "\n" +
                                       transfer_table(s) + f"\n{prov}\n"),
-        "summary": atomic_write_text(out_dir / "summary.csv", s.to_csv(index=False)),
+        "summary": atomic_write_text(out_dir / "summary.csv", s_all.to_csv(index=False)),
+        "robots": atomic_write_text(out_dir / "robots.md", "# The method on every robot\n\n"
+                                    "The same learned constraints (one learned.json per task) planned for each "
+                                    "robot; solved and validated trials, median (mean) planning time.\n" + note + "\n"
+                                    + robots_table(s_all) + f"\n{_provenance(df)}\n"),
         "breakdown": atomic_write_text(out_dir / "breakdown.md", "# Where planning time goes\n\n"
-                                       "Shares of the solved trials' planning time; the raw cost of one collision "
-                                       "check is measured beside each trial.\n" + note + "\n"
+                                       "Shares of the solved trials' planning time, per robot; the raw cost of one "
+                                       "collision check is measured beside each trial.\n" + note + "\n"
                                        + breakdown_markdown(breakdown(df)) + f"\n{prov}\n"),
     }
-    files["times"] = plot_times(df, out_dir / "times.png")
-    files["page"] = write_page(out_dir, [files[k] for k in ("table1", "table2", "transfer", "breakdown")], "times.png")
+    files["times"] = plot_times(paper_df, out_dir / "times.png")
+    files["page"] = write_page(out_dir, [files[k] for k in ("table1", "table2", "transfer", "robots", "breakdown")],
+                               "times.png")
     return {k: str(v) for k, v in files.items()}
 
 

@@ -4,11 +4,11 @@ from __future__ import annotations
 import argparse
 import json
 
-from pipeline.bullet import pb
+import logging
+
 from mocap_io.atomic import atomic_write_text
-from robots.collision import pairs_data_file, self_collision_pairs
-from robots.robot import Robot
 from robots.robot_file import ROBOT_NAMES, get_robot
+from robots.self_collision import pairs_data_file, self_collision_pairs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -17,15 +17,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--samples", type=int, default=3000, help="random arm configurations (default 3000)")
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
     for name in a.robots:
         spec = get_robot(name)
-        c = pb.connect(pb.DIRECT)
-        try:
-            d = self_collision_pairs(Robot.load(c, spec), n_samples=a.samples, seed=a.seed, recompute=True)
-        finally:
-            pb.disconnect(c)
+        d = self_collision_pairs(spec, n_samples=a.samples, seed=a.seed, recompute=True)
         f = pairs_data_file(spec.name)
         atomic_write_text(f, json.dumps(d, indent=1))
         print(f"{f}: {len(d['check'])} pairs checked, " +
-              ", ".join(f"{len(v)} {k}" for k, v in d["disabled"].items()))
+              ", ".join(f"{len(v)} {k}" for k, v in d["disabled"].items())
+              + f"; {len(d['confirm_on_meshes'])} falsely overlapping pairs confirmed on the real meshes")
     return 0

@@ -1,6 +1,7 @@
-"""Find a base pose for a robot on a task: one that reaches the start, every demonstrated pose of the
-passage (with a continuous arm motion) and the goal, collision-free, holding the object. Prints the task
-file table; ``--write`` puts it into the task file (replacing that robot's table if there is one)."""
+"""Find a base pose for a robot on a task: one from which the start and goal are reached, collision-free,
+holding the object, and the planner solves the task with the learned constraints in every trial. Prints
+the task file table; ``--write`` puts it into the task file (replacing that robot's table if there is
+one)."""
 from __future__ import annotations
 
 import argparse
@@ -18,7 +19,7 @@ from pipeline.cache import learned_for_task
 from pipeline.errors import InputError, PipelineError
 from robots.robot_file import resolve_robot
 from tasks import TASK_NAMES, RobotPlacement, resolve_task, with_demo_endpoints
-from tasks.placement import PlacementConfig, place_robot
+from pipeline.placement import PlacementConfig, place_robot
 
 
 def placement_table(name: str, T: np.ndarray, robot_file: str = "") -> str:
@@ -55,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         task = with_demo_endpoints(task, learned.T_ref_obj)
         t = replace(task, robot=RobotPlacement(spec.name, np.eye(4), {}, ref))
         print(f"{task.name}: searching a base for {spec.name} ...", flush=True)
-        res = place_robot(t, learned.T_ref_obj, np.random.default_rng(a.seed), PlacementConfig(), say=print)
+        res = place_robot(t, learned, np.random.default_rng(a.seed), PlacementConfig(), say=print)
     except InputError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -67,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{spec.name}", file=sys.stderr)
         return 1
     table = placement_table(spec.name, res.T_world_base, ref)
-    print(f"{res.passed}/{res.tried} candidates pass; the most comfortable ({res.comfort:.2f}):\n\n{table}")
+    print(f"chosen (comfort {res.comfort:.2f}, median planning time {res.median_plan_s:.2f} s):\n\n{table}")
     if a.write:
         if task.source is None:
             print("error: the task has no task file to write", file=sys.stderr)

@@ -1,4 +1,4 @@
-"""One demonstration in, the PR2 doing the task out: import -> filter -> align -> learn -> plan -> retime
+"""One demonstration in, the robot doing the task out: import -> filter -> align -> learn -> plan -> retime
 -> execute (PyBullet physics) -> video, everything in one folder (default runs/TASK-<timestamp>/):
 report.json, learned.json, ratio.png, tsr.png, path.npz, trajectory.csv, execution.mp4, keyframes.png.
 

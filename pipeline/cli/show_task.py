@@ -1,4 +1,4 @@
-"""Render a task's scene off-screen: the PR2 holding the object at the start, the goal, the demonstrated
+"""Render a task's scene off-screen: the robot holding the object at the start, the goal, the demonstrated
 path on the geometry (a wrong rigid-body pivot shows at once: the path runs beside the passage)."""
 from __future__ import annotations
 

@@ -4,7 +4,8 @@ import pytest
 
 from mocap_io.transforms import axis_angle_matrix, make_pose
 from pipeline.errors import IKError
-from robots.collision import PyBulletArmChecker, self_collision_pairs
+from robots.collision import PyBulletArmChecker
+from robots.self_collision import self_collision_pairs
 from robots.kinematics import IKConfig
 from robots.robot import Robot
 from robots.robot_file import ROBOT_NAMES, get_robot
@@ -127,7 +128,7 @@ def test_tool_frame_is_the_projects_convention(robot):
 
 
 def test_self_collision_pairs_cached_and_on_the_arm(robot):
-    d = self_collision_pairs(robot)
+    d = self_collision_pairs(robot.spec)
     check = {tuple(p) for p in d["check"]}
     assert len(check) > 3
     arm = {robot.link_name[j] for j in PyBulletArmChecker(robot, []).arm_links}
@@ -219,3 +220,25 @@ def test_moving_the_base_keeps_pybullet_and_pinocchio_together(robot, rng):
     q = robot.kin.random_q(rng)
     robot.set_arm(q)
     assert np.allclose(robot.fk(q), robot.pybullet_tool_pose(), atol=1e-6)
+
+
+def test_pr2_elbow_pair_is_checked_on_the_real_meshes(pr2):
+    """The upper arm's hull spans the elbow: bent within its limit, the hulls overlap the forearm while the
+    real meshes do not (no collision); bent past the limit, the real meshes meet (a collision, named)."""
+    d = self_collision_pairs(pr2.spec)
+    assert ["r_forearm_link", "r_upper_arm_link"] in d["confirm_on_meshes"]
+    chk = PyBulletArmChecker(pr2, [])
+    ua, fa = pr2.link_index["r_upper_arm_link"], pr2.link_index["r_forearm_link"]
+
+    def hull_depth(q):
+        pr2.set_arm(q)
+        return min((p[8] for p in pb.getClosestPoints(pr2.body, pr2.body, 0.0, ua, fa, physicsClientId=pr2.client)),
+                   default=1.0)
+
+    bent = np.array([-0.5, 0.3, -1.5, -2.3, 0.0, -0.6, 0.0])  # the elbow limit is -2.32 rad
+    assert hull_depth(bent) < 0  # the hulls overlap ...
+    assert not any({c.a, c.b} == {"pr2/r_upper_arm_link", "pr2/r_forearm_link"} for c in chk.contacts(bent))
+    folded = bent.copy()
+    folded[3] = -2.6  # past the limit: the forearm folds into the upper arm
+    assert any({c.a, c.b} == {"pr2/r_upper_arm_link", "pr2/r_forearm_link"} for c in chk.contacts(folded))
+    assert chk.in_collision(folded)

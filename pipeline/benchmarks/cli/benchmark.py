@@ -37,6 +37,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tasks", default="all", help="'all', or comma-separated built-in task names or task files")
     ap.add_argument("--methods", default="all", help="'all' (the paper's four planners and OMPL) or comma-separated: "
                     + ", ".join(METHODS))
+    ap.add_argument("--robots", default="pr2", help="comma-separated robots that each do every task (default pr2; "
+                    "a task file places each robot)")
     ap.add_argument("--trials", type=int, default=50, help="seeds per task and method (default 50)")
     ap.add_argument("--timeout-s", type=float, default=180.0, help="planning time limit per trial (default 180)")
     ap.add_argument("--seed0", type=int, default=0, help="first seed (default 0)")
@@ -71,6 +73,10 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--workers must be >= 1")
     if a.learned is not None:
         cfg = replace(cfg, learned_dir=str(a.learned))
+    robots = tuple(x.strip() for x in a.robots.split(",") if x.strip())
+    if not robots:
+        ap.error("--robots: give at least one robot")
+    cfg = replace(cfg, robots=robots)
 
 
     bar = None
@@ -81,7 +87,8 @@ def main(argv: list[str] | None = None) -> int:
         if bar is None:
             bar = tqdm(total=n, unit="trial", dynamic_ncols=True)
         bar.update(1)
-        bar.set_postfix_str(f"{row['task']} {row['method']} s{row['seed']}: {row['status']} {float(row['time_s']):.1f} s")
+        bar.set_postfix_str(f"{row.get('robot', '')} {row['task']} {row['method']} s{row['seed']}: {row['status']} "
+                            f"{float(row['time_s']):.1f} s")
 
     try:
         df = run_benchmark(cfg, a.out, a.scheduler, a.workers, extra=extra, progress=progress, say=print)
@@ -101,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     for r in s.itertuples():
         tm = "" if r.success == 0 else f", median {r.median_s:.2f} s"
         na = " (N/A)" if r.not_applicable == r.n else ""
-        print(f"{r.task:24s} {r.method:22s} {r.success}/{r.n}{tm}{na}")
+        print(f"{r.robot:6s} {r.task:24s} {r.method:22s} {r.success}/{r.n}{tm}{na}")
     print(f"wrote {', '.join(Path(f).name for f in files.values())} in {a.out} ({time.time() - t0:.0f} s wall)")
     return 0
 
