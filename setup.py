@@ -42,6 +42,8 @@ setup(
         "trimesh>=4.0",
         "rtree>=1.0",
         "coacd>=1.0.5",
+        "pin>=3.0",
+        "pycollada>=0.7",
     ],
     extras_require={
         "test": ["pytest>=7", "hypothesis>=6.80", "playwright>=1.40", "sstsr>=4", "manifold3d>=2.3"],

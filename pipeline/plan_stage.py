@@ -20,7 +20,7 @@ from mocap_io.atomic import atomic_write_json, atomic_write_npz
 from mocap_io.transforms import inv_pose, wrap_near, wrap_to_pi
 from robots.kinematics import IKConfig
 from tasks import build_scene
-from tasks.reach import start_goal_configurations
+from tasks.reach import start_goal_configurations, why_unreachable
 from tasks.clearance import MIN_CLEARANCE_M, settle_free, tightest_clearance
 from tasks.scene import object_radius
 from .errors import PlanningError
@@ -82,10 +82,11 @@ def _start_and_goals(task, scene, rng: np.random.Generator, n_goals: int, q_star
         return q_start, q_goals
     sg = start_goal_configurations(scene, rng, n_solutions=max(1, n_goals))
     if not sg["start"]:
-        raise PlanningError(f"{task.name}: IK found no collision-free arm configuration for the start pose "
-                            f"(the object at its start pose, held with the task's grasp)")
+        raise PlanningError(f"{task.name}: no collision-free arm configuration holds the object at its start pose: "
+                            + why_unreachable(scene, task.T_world_start, rng))
     if not sg["goal"]:
-        raise PlanningError(f"{task.name}: IK found no collision-free arm configuration for the goal pose")
+        raise PlanningError(f"{task.name}: no collision-free arm configuration holds the object at its goal pose: "
+                            + why_unreachable(scene, task.T_world_goal, rng))
     return (sg["start"][0] if q_start is None else q_start), (sg["goal"] if q_goals is None else q_goals)
 
 

@@ -240,7 +240,7 @@ def run_task(task_spec: str | Path | Task, out_dir: Path, cfg: RunConfig = RunCo
     task = task_spec if isinstance(task_spec, Task) else resolve_task(task_spec)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    rep = RunReport(task=task.name, out_dir=str(out), task_file=str(task.source or ""), seed=cfg.seed, commit=git_commit(),
+    rep = RunReport(task=task.name, robot=task.robot.name, out_dir=str(out), task_file=str(task.source or ""), seed=cfg.seed, commit=git_commit(),
                     world_error=None if cfg.refbody_error() is None else
                     {"mm": list(cfg.world_error_mm), "deg": list(cfg.world_error_deg)})
     clock = _Clock(rep)

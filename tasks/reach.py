@@ -12,7 +12,8 @@ from robots.collision import PyBulletArmChecker
 from robots.kinematics import IKConfig
 from .scene import Scene
 
-__all__ = ["ReachReport", "joint_distance", "comfort", "start_goal_configurations", "track_path", "track_path_from_any"]
+__all__ = ["ReachReport", "joint_distance", "comfort", "start_goal_configurations", "track_path", "track_path_from_any",
+           "why_unreachable"]
 
 log = logging.getLogger(__name__)
 
@@ -64,6 +65,31 @@ def start_goal_configurations(scene: Scene, rng: np.random.Generator, n_solution
         sols.sort(key=lambda q: -comfort(q, L.lower, L.upper, L.continuous))
         out[what] = sols[:n_solutions]
     return out
+
+
+def why_unreachable(scene: Scene, T_world_obj: np.ndarray, rng: np.random.Generator, tries: int = 6) -> str:
+    """Why no collision-free IK solution holds the object at ``T_world_obj``: how far outside the arm's reach
+    the grasp pose is, or what the solutions collide with."""
+    task, robot, checker = scene.task, scene.robot, scene.checker
+    T_tool = task.tool_pose_for_object(T_world_obj)
+    best, hits = None, {}
+    for _ in range(tries):
+        r = robot.ik(T_tool, rng, cfg=IKConfig(max_restarts=10))
+        if not r.success:
+            if best is None or r.pos_err_m + 0.1 * r.rot_err_rad < best.pos_err_m + 0.1 * best.rot_err_rad:
+                best = r
+            continue
+        for c in checker.contacts(r.q):
+            hits[f"{c.a} - {c.b}"] = max(hits.get(f"{c.a} - {c.b}", 0.0), c.depth_m)
+    base = np.round(robot.T_world_base[:3, 3], 3).tolist()
+    if hits:
+        worst = sorted(hits.items(), key=lambda kv: -kv[1])[:2]
+        return ("every IK solution collides: " + ", ".join(f"{k} ({v * 1000:.1f} mm deep)" for k, v in worst)
+                + f"; move the {robot.name} base (now at {base} m)")
+    if best is None:
+        return "the IK solutions collide"
+    return (f"{best.pos_err_m * 100:.1f} cm and {np.degrees(best.rot_err_rad):.1f} deg outside the reach of the "
+            f"{robot.name} arm from its base at {base} m")
 
 
 def track_path(scene: Scene, T_world_obj: np.ndarray, q_start: np.ndarray, rng: np.random.Generator,

@@ -11,6 +11,7 @@ import numpy as np
 
 from mocap_io.transforms import inv_pose
 from pipeline.errors import InputError
+from robots.robot_file import resolve_robot
 from .geometry import Body
 
 __all__ = ["Task", "Camera", "Obstacle", "DemoSpec", "RobotPlacement", "with_demo_endpoints"]
@@ -45,6 +46,8 @@ class RobotPlacement:
     T_world_base: np.ndarray
     joints: dict = field(default_factory=dict)
     robot: str = ""
+    camera: "Camera | None" = None  # the overview for this robot (None: the task's)
+    T_tool_object: np.ndarray | None = None  # this robot's own grasp (None: the task's)
 
     @property
     def robot_ref(self) -> str:
@@ -110,6 +113,18 @@ class Task:
         """The robots this task places, the default first."""
         return tuple(p.name for p in self.placements) or (self.robot.name,)
 
+    def for_robot_ref(self, ref: str | None) -> Task:
+        """The task done by a robot given by name or robot file (``--robot``): a file's robot takes the
+        placement of its name. Raises :class:`~pipeline.errors.InputError` (an unknown robot, a bad robot
+        file, a robot the task does not place)."""
+        if ref is None:
+            return self
+        spec = resolve_robot(ref)
+        t = self.for_robot(spec.name)
+        if str(ref) != spec.name:
+            t = replace(t, robot=replace(t.robot, robot=str(spec.file)))
+        return t
+
     def for_robot(self, name: str | None) -> Task:
         """The task done by robot ``name`` (a placement of the task file; None: the default robot).
         Raises :class:`~pipeline.errors.InputError` naming the task file and the robots it places."""
@@ -117,7 +132,8 @@ class Task:
             return self
         for p in self.placements:
             if p.name == name:
-                return replace(self, robot=p)
+                T = self.T_tool_object if p.T_tool_object is None else p.T_tool_object
+                return replace(self, robot=p, camera=p.camera or self.camera, T_tool_object=T)
         where = self.source or self.name
         raise InputError(f"{where}: no base pose for robot {name!r} (this task places: "
                          f"{', '.join(self.robot_names)}); add a [robots.{name}] table with its base")

@@ -6,6 +6,7 @@ error names the file and the key, as ``path/task.toml: [moving] units: missing``
 from __future__ import annotations
 
 import hashlib
+from dataclasses import replace
 import logging
 import tomllib
 from pathlib import Path
@@ -76,11 +77,12 @@ def _obstacle(t: _Table, file: Path, k: int) -> tuple[Obstacle, object]:
 
 
 def default_cameras(T_world_focus: np.ndarray, T_world_base: np.ndarray, close_offset=(-0.22, -0.30, 0.14),
-                    far_offset=(0.75, -1.65, 0.55)) -> tuple[Camera, Camera]:
+                    far_offset=(0.75, -1.65, 0.55), shoulder_base=(0.0, -0.19, 0.95)) -> tuple[Camera, Camera]:
     """An overview from the robot's right-front showing the robot and the scene side by side, and a close-up
-    of the passage mouth at ``T_world_focus``."""
+    of the passage mouth at ``T_world_focus``. ``shoulder_base``: the arm's shoulder in the base frame (the
+    PR2's right shoulder by default)."""
     f = T_world_focus[:3, 3]
-    shoulder = (T_world_base @ [0.0, -0.19, 0.95, 1.0])[:3]
+    shoulder = (T_world_base @ np.r_[np.asarray(shoulder_base, dtype=float), 1.0])[:3]
     target = (f + shoulder) / 2 + [0.05, 0.0, -0.15]
     return (Camera(tuple(target + np.array(far_offset)), tuple(target), fov_deg=48.0),
             Camera(tuple(f + np.array(close_offset)), tuple(f), fov_deg=40.0))
@@ -159,6 +161,7 @@ def _robot(t: _Table, file: Path, name: str | None = None) -> RobotPlacement:
     if spec.name != name:
         raise t.err("file", f"{ref} is robot {spec.name!r}, not {name!r}")
     T = sub_pose(t, "base", identity=True)
+    grasp = sub_pose(t, "T_tool_object") if t.name.startswith("robots.") else None  # its own grasp
     jt = t.sub("joints")
     joints = {}
     if jt is not None:
@@ -172,7 +175,15 @@ def _robot(t: _Table, file: Path, name: str | None = None) -> RobotPlacement:
             joints[j] = v
         jt.done()
     t.done()
-    return RobotPlacement(name, T, joints, ref or "")
+    return RobotPlacement(name, T, joints, ref or "", T_tool_object=grasp)
+
+
+def _robot_camera(p: RobotPlacement, T_world_focus: np.ndarray) -> Camera:
+    """The overview for a robot the task file places besides its default one: from that robot's side."""
+    spec = resolve_robot(p.robot_ref)
+    kin = spec.kinematics(p.joints)
+    shoulder = kin.joint_origins(spec.rest)[min(1, kin.dof - 1)]
+    return default_cameras(T_world_focus, p.T_world_base, shoulder_base=shoulder)[0]
 
 
 def _placements(root: _Table, file: Path, opening_m: float) -> tuple[RobotPlacement, ...]:
@@ -244,6 +255,7 @@ def load_task_file(path: Path | str, _stack: tuple = ()) -> Task:
     far, close = default_cameras(focus, robot.T_world_base)
     camera = _camera(root.sub("camera")) or far
     close_camera = _camera(root.sub("close_camera")) or close
+    placements = tuple(p if k == 0 else replace(p, camera=_robot_camera(p, focus)) for k, p in enumerate(placements))
     root.used |= _TOP
     bodies = [reference, moving] + [o.body for o in obstacles]
     return Task(name=name, description=description, robot=robot, reference=reference, moving=moving,

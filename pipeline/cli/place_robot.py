@@ -22,11 +22,17 @@ from tasks import TASK_NAMES, RobotPlacement, resolve_task, with_demo_endpoints
 from pipeline.placement import PlacementConfig, place_robot
 
 
-def placement_table(name: str, T: np.ndarray, robot_file: str = "") -> str:
-    p = ", ".join(f"{v:.3f}" for v in T[:3, 3])
-    r = ", ".join(f"{v:.1f}" for v in np.degrees(matrix_to_rpy(T[:3, :3])))
+def _pose_text(T: np.ndarray) -> str:
+    p = ", ".join(f"{v:.4f}" for v in T[:3, 3])
+    r = ", ".join(f"{v:.2f}" for v in np.degrees(matrix_to_rpy(T[:3, :3])))
+    return f"{{ xyz_m = [{p}], rpy_deg = [{r}] }}"
+
+
+def placement_table(name: str, T: np.ndarray, robot_file: str = "", T_tool_object: np.ndarray | None = None) -> str:
+    """The task file's ``[robots.<name>]`` table: the base (and the robot file, and its own grasp)."""
     extra = f'file = "{robot_file}"\n' if robot_file else ""
-    return f"[robots.{name}]\n{extra}base = {{ xyz_m = [{p}], rpy_deg = [{r}] }}\n"
+    grasp = "" if T_tool_object is None else f"T_tool_object = {_pose_text(T_tool_object)}\n"
+    return f"[robots.{name}]\n{extra}base = {_pose_text(T)}\n{grasp}"
 
 
 def write_placement(task_file: Path, name: str, table: str) -> None:
@@ -54,7 +60,11 @@ def main(argv: list[str] | None = None) -> int:
         ref = "" if a.robot == spec.name else str(Path(a.robot).resolve())
         learned = learned_for_task(task).constraints
         task = with_demo_endpoints(task, learned.T_ref_obj)
-        t = replace(task, robot=RobotPlacement(spec.name, np.eye(4), {}, ref))
+        try:  # a robot the task places already keeps its own grasp and held joints
+            placed = task.for_robot(spec.name).robot
+        except InputError:
+            placed = RobotPlacement(spec.name, np.eye(4), {}, ref)
+        t = replace(task.for_robot(spec.name) if placed.T_tool_object is not None else task, robot=placed)
         print(f"{task.name}: searching a base for {spec.name} ...", flush=True)
         res = place_robot(t, learned, np.random.default_rng(a.seed), PlacementConfig(), say=print)
     except InputError as e:
@@ -67,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {task.name}: no base pose in the search reaches the start, the passage and the goal for "
               f"{spec.name}", file=sys.stderr)
         return 1
-    table = placement_table(spec.name, res.T_world_base, ref)
+    table = placement_table(spec.name, res.T_world_base, ref, t.robot.T_tool_object)
     print(f"chosen (comfort {res.comfort:.2f}, median planning time {res.median_plan_s:.2f} s):\n\n{table}")
     if a.write:
         if task.source is None:

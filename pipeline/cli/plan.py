@@ -13,7 +13,7 @@ from pathlib import Path
 from tasks import TASK_NAMES, resolve_task, with_demo_endpoints
 from ..cache import LearnSettings, learned_for_task
 from ..demonstration import load_demonstration
-from ..errors import PipelineError
+from ..errors import PipelineError, PlanningError
 from ..plan_stage import plan_summary, plan_task, write_plan
 from ..planning import CBiRRTConfig, PlanStatus
 from ..planning.api import DEFAULT_METHOD, METHODS
@@ -26,6 +26,8 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("task", metavar="TASK", help=f"a task file or a built-in task: {', '.join(TASK_NAMES)}")
     ap.add_argument("--method", choices=METHODS, default=str(DEFAULT_METHOD), help=f"default {DEFAULT_METHOD}")
+    ap.add_argument("--robot", default=None, help="a built-in robot's name or a robot file (default: the task "
+                    "file's [robot])")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--timeout-s", type=float, default=180.0, help="planning time limit (default 180 s)")
     ap.add_argument("--learned", type=Path, default=None, metavar="DIR", help="folder with learned.json "
@@ -36,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--timeout-s must be positive")
     cfg = replace(CBiRRTConfig(), timeout_s=a.timeout_s)
     try:
-        task = resolve_task(a.task)
+        task = resolve_task(a.task).for_robot_ref(a.robot)
         got = learned_for_task(task, a.learned, LearnSettings(seed=a.seed))
         grasp = load_demonstration(task).T_tool_object if task.T_tool_object is None else None
         task = with_demo_endpoints(task, got.constraints.T_ref_obj, grasp)
@@ -44,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         tp = plan_task(task, got.constraints, a.method, cfg, seed=a.seed)
     except PipelineError as e:
         print(f"error: {e}", file=sys.stderr)
-        return 2
+        return 1 if isinstance(e, PlanningError) else 2  # unreachable: 1; bad input: 2
     res = tp.result
     write_plan(a.out, task, tp, a.seed, cfg)
     print(plan_summary(task.name, res) + f"; wrote {a.out}/plan.json" + (", path.npz" if res.path is not None else ""))

@@ -30,6 +30,8 @@ def parser() -> argparse.ArgumentParser:
                     f"built-in task: {', '.join(TASK_NAMES)}")
     ap.add_argument("--list", action="store_true", help="list the tasks and exit")
     ap.add_argument("--out", type=Path, default=None, metavar="DIR")
+    ap.add_argument("--robot", default=None, help="the robot that does it: a built-in robot's name (pr2, panda, ...) "
+                    "or a robot file; the task file must place it (default: the task file's [robot])")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--method", choices=METHODS, default=str(DEFAULT_METHOD))
     ap.add_argument("--retimer", choices=(Retimer.TOPPRA.value, Retimer.RUCKIG.value), default=Retimer.TOPPRA.value)
@@ -109,21 +111,22 @@ def main(argv: list[str] | None = None) -> int:
     if a.task is None:
         ap.error("TASK is required (or --list)")
     try:
-        task = resolve_task(a.task)
+        task = resolve_task(a.task).for_robot_ref(a.robot)
     except InputError as e:
         return _bad_input(e)
     if a.demo is not None and not a.demo.exists():
         return _bad_input(f"{a.demo}: no such file")
     if a.timeout_s <= 0:
         ap.error("--timeout-s must be positive")
-    out = a.out or Path("runs") / f"{task.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    who = "" if a.robot is None else f"-{task.robot.name}"
+    out = a.out or Path("runs") / f"{task.name}{who}-{time.strftime('%Y%m%d-%H%M%S')}"
     cfg = RunConfig(seed=a.seed, method=a.method, retimer=a.retimer, video=not a.no_video,
                     planning_timeout_s=a.timeout_s, fresh=a.fresh, demo=None if a.demo is None else str(a.demo),
                     moving_body=a.moving_body, reference_body=a.reference_body, record=a.record,
                     world_error_mm=a.world_error_mm, world_error_deg=a.world_error_deg)
     prog = _Progress()
     t0 = time.time()
-    print(f"{task.name}: writing into {out}/", flush=True)
+    print(f"{task.name} ({task.robot.name}): writing into {out}/", flush=True)
     try:
         rep = run_task(task, out, cfg, say=prog.say, bar=prog.update)
     except (MocapFormatError, DemonstrationError, InputError) as e:

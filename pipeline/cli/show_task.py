@@ -17,10 +17,10 @@ from ..learning import examine_demonstration, misplaced_message
 __all__ = ["main", "picture"]
 
 
-def picture(task_spec, out: Path | None, seed: int = 0, width: int = 800, say=print) -> Path:
+def picture(task_spec, out: Path | None, seed: int = 0, width: int = 800, say=print, robot: str | None = None) -> Path:
     """Load a task and its demonstration, write the task's picture (to ``out``, default ``<name>.png``) and
     say how the demonstration sits in the geometry. Raises a ``PipelineError`` for bad input."""
-    task = resolve_task(task_spec)
+    task = resolve_task(task_spec).for_robot_ref(robot)
     demo = load_demonstration(task)
     task = with_demo_endpoints(task, demo.T_ref_obj, demo.T_tool_object)
     est, contact = examine_demonstration(task.learn_task, demo.T_ref_obj)
@@ -43,9 +43,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="PNG file to write (default: TASK.png)")
     ap.add_argument("--seed", type=int, default=0, help="seed for the IK of the shown configuration")
     ap.add_argument("--width", type=int, default=800, help="width of each of the two views (pixels)")
+    ap.add_argument("--robot", default=None, help="a built-in robot's name or a robot file (default: the task "
+                    "file's [robot])")
     a = ap.parse_args(argv)
     try:
-        picture(a.task, a.out, a.seed, a.width)
+        picture(a.task, a.out, a.seed, a.width, robot=a.robot)
     except PipelineError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

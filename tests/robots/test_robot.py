@@ -119,12 +119,13 @@ def test_tool_frame_is_the_projects_convention(robot):
     robot.set_gripper(0.04)
     g = robot.spec.gripper
     T = robot.pybullet_tool_pose()
-    tips = g.fingertips or tuple(n for n in g.links if "finger" in n)[-2:]
+    tips = (g.fingertips or [n for n in g.links if "tip" in n] or [n for n in g.links if "finger" in n])[:2]
     ys = []
     for n in tips:
         s = pb.getLinkState(robot.body, robot.link_index[n], computeForwardKinematics=True, physicsClientId=robot.client)
         ys.append((np.linalg.inv(T) @ np.r_[s[4], 1.0])[1])
     assert ys[0] * ys[1] < 0 and min(abs(y) for y in ys) > 0.005
+    assert abs(ys[0] + ys[1]) < 0.01  # the origin is between them
 
 
 def test_self_collision_pairs_cached_and_on_the_arm(robot):
