@@ -151,6 +151,8 @@ def _hold_other_joints(robot, arm: set) -> list:
     c, b = robot.client, robot.body
     idx = [j for j in range(pb.getNumJoints(b, physicsClientId=c))
            if pb.getJointInfo(b, j, physicsClientId=c)[2] != pb.JOINT_FIXED and j not in arm]
+    if not idx:  # an arm alone (the Kinova: its fingers are fixed in the URDF)
+        return []
     cur = [s[0] for s in pb.getJointStates(b, idx, physicsClientId=c)]
     # held, not driven: the torso lift carries the whole upper body (its URDF effort would let it sink)
     pb.setJointMotorControlArray(b, idx, pb.POSITION_CONTROL, targetPositions=cur, forces=[1e4] * len(idx),

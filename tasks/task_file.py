@@ -83,6 +83,9 @@ def default_cameras(T_world_focus: np.ndarray, T_world_base: np.ndarray, close_o
     PR2's right shoulder by default)."""
     f = T_world_focus[:3, 3]
     shoulder = (T_world_base @ np.r_[np.asarray(shoulder_base, dtype=float), 1.0])[:3]
+    yaw = np.arctan2(T_world_base[1, 0], T_world_base[0, 0])  # the offsets turn with the robot
+    Rz = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
+    far_offset, close_offset = Rz @ np.asarray(far_offset, dtype=float), Rz @ np.asarray(close_offset, dtype=float)
     target = (f + shoulder) / 2 + [0.05, 0.0, -0.15]
     return (Camera(tuple(target + np.array(far_offset)), tuple(target), fov_deg=48.0),
             Camera(tuple(f + np.array(close_offset)), tuple(f), fov_deg=40.0))
