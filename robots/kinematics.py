@@ -129,6 +129,11 @@ class ArmKinematics:
         for j in arm_joints:
             if j not in on_chain:
                 raise ModelError(f"{source}: joint {j!r} is not on the chain from the root to {tool_link!r}")
+        T_off = np.eye(4) if T_link_tool is None else np.asarray(T_link_tool, dtype=float)
+        link_frame = full.frames[full.getFrameId(tool_link)]
+        # the tool frame as an operational frame of the model: FK and Jacobians of it run in C++
+        full.addFrame(pin.Frame("lfd_tool", link_frame.parentJoint, full.getFrameId(tool_link),
+                                link_frame.placement * pin.SE3(T_off[:3, :3], T_off[:3, 3]), pin.FrameType.OP_FRAME))
         q_ref = pin.neutral(full)
         for j, v in fixed_values.items():
             jid = full.getJointId(j)
@@ -145,10 +150,8 @@ class ArmKinematics:
             raise ModelError(f"{source}: the arm joints must be listed from the root to the tool, in the URDF's order")
         self.joint_ids = order
         self.names = list(arm_joints)
-        self.tool_frame_id = m.getFrameId(tool_link)
-        self.T_link_tool = np.eye(4) if T_link_tool is None else T_link_tool
-        self._offset = self.T_link_tool[:3, 3].copy()
-        self._has_offset = not np.allclose(self.T_link_tool, np.eye(4))
+        self.tool_frame_id = m.getFrameId("lfd_tool")
+        self.T_link_tool = T_off
         self.continuous = np.array([j in cont for j in arm_joints])
         lo, hi = np.array(m.lowerPositionLimit), np.array(m.upperPositionLimit)
         self.lower = np.where(self.continuous, -np.pi, lo)
@@ -165,20 +168,17 @@ class ArmKinematics:
         """``T_root_tool`` (4x4) at configuration ``q``."""
         m, d = self.model, self.data
         pin.forwardKinematics(m, d, np.asarray(q, dtype=float))
-        T = pin.updateFramePlacement(m, d, self.tool_frame_id).homogeneous
-        return T @ self.T_link_tool if self._has_offset else T
+        return pin.updateFramePlacement(m, d, self.tool_frame_id).homogeneous
 
     def jacobian(self, q: np.ndarray, point_tool: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Geometric Jacobian (6, dof) in the root frame, rows (v; w), of the tool origin or of a point given
         in tool coordinates. Returns (J, T_root_tool)."""
         m, d = self.model, self.data
         J = pin.computeFrameJacobian(m, d, np.asarray(q, dtype=float), self.tool_frame_id, _LWA)
-        T_link = pin.updateFramePlacement(m, d, self.tool_frame_id).homogeneous
-        T = T_link @ self.T_link_tool if self._has_offset else T_link
-        if point_tool is None and not self._has_offset:
+        T = pin.updateFramePlacement(m, d, self.tool_frame_id).homogeneous
+        if point_tool is None:
             return J, T
-        p = T[:3, 3] if point_tool is None else T[:3, :3] @ np.asarray(point_tool, dtype=float) + T[:3, 3]
-        r = p - T_link[:3, 3]  # the point from the link origin: v_p = v - r x w
+        r = T[:3, :3] @ np.asarray(point_tool, dtype=float)  # the point from the tool origin: v_p = v - r x w
         w = J[3:]
         J[0] += r[2] * w[1] - r[1] * w[2]
         J[1] += r[0] * w[2] - r[2] * w[0]
