@@ -101,13 +101,15 @@ def content_hash(files: list[Path], root: Path) -> str:
 
 
 def git_commit(root: Path | None = None) -> str:
-    """The commit of the package's checkout ("+dirty" with local changes to tracked files), or "unknown"
-    (an installed copy without git)."""
+    """The commit of the package's checkout ("+dirty" with local changes to tracked files outside the
+    outputs, ``results/`` and ``runs/``, which a benchmark rewrites as it runs), or "unknown" (an installed
+    copy without git)."""
     root = Path(__file__).resolve().parents[1] if root is None else Path(root)
     try:
         c = subprocess.run(["git", "-C", str(root), "rev-parse", "--short=10", "HEAD"], capture_output=True,
                            text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no", "--", ".",
+                                ":(exclude)results", ":(exclude)runs"],
                                capture_output=True, text=True, timeout=10).stdout.strip()
         return (c + ("+dirty" if dirty else "")) if c else "unknown"
     except (OSError, subprocess.SubprocessError):
