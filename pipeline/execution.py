@@ -173,6 +173,7 @@ def _setup(task, traj: Trajectory, cfg: ExecConfig, c: int) -> _Rig:
     """The scene in client ``c`` with gravity, the arm at the trajectory's start, the object held by a
     fixed constraint at the grasp, every other joint held, and the arm's weight counterbalanced."""
     scene = build_scene(task, c, with_robot=True, for_rendering=cfg.video, contact_breaking_threshold_m=None)
+    scene.checker.for_physics()
     robot, moving = scene.robot, scene.moving
     pb.setGravity(0, 0, -9.81, physicsClientId=c)
     pb.setTimeStep(1.0 / cfg.physics_hz, physicsClientId=c)

@@ -93,6 +93,13 @@ class PyBulletArmChecker:
         # in the world (e.g. a free object that is not attached) is ignored
         self._others = {body} | set(self.env_bodies) | ({self.attached} if self.attached is not None else set())
 
+    def for_physics(self) -> None:
+        """Switch off, in this client, the falsely overlapping pairs that checks confirm on the real meshes:
+        physics would push their overlapping hulls apart (the planned path was checked on the real meshes)."""
+        if self.confirmer is not None:
+            for a, b in self.confirmer.pairs:
+                pb.setCollisionFilterPair(self.robot.body, self.robot.body, a, b, 0, physicsClientId=self.client)
+
     def set_configuration(self, q: np.ndarray) -> None:
         """Set the arm and carry the attached object along. The tool pose is read back from PyBullet, which
         has just computed the link transforms (cheaper than a second FK in numpy: ~60 vs ~160 us)."""

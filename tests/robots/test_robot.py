@@ -243,3 +243,21 @@ def test_pr2_elbow_pair_is_checked_on_the_real_meshes(pr2):
     folded[3] = -2.6  # past the limit: the forearm folds into the upper arm
     assert any({c.a, c.b} == {"pr2/r_upper_arm_link", "pr2/r_forearm_link"} for c in chk.contacts(folded))
     assert chk.in_collision(folded)
+
+
+def test_physics_does_not_push_apart_hulls_that_only_overlap_falsely(pr2):
+    """Execution runs physics in the checker's client: the confirmed pairs are switched off there, or the
+    elbow's overlapping hulls would jam the arm."""
+    chk = PyBulletArmChecker(pr2, [])
+    ua, fa = pr2.link_index["r_upper_arm_link"], pr2.link_index["r_forearm_link"]
+    bent = np.array([-0.5, 0.3, -1.5, -2.3, 0.0, -0.6, 0.0])
+
+    def elbow_contacts():
+        pr2.set_arm(bent)
+        pb.performCollisionDetection(physicsClientId=pr2.client)
+        return [c for c in pb.getContactPoints(pr2.body, pr2.body, physicsClientId=pr2.client)
+                if {c[3], c[4]} == {ua, fa}]
+
+    assert elbow_contacts() and not chk.in_collision(bent)
+    chk.for_physics()
+    assert not elbow_contacts()
