@@ -47,6 +47,10 @@ class IKConfig:
     inner_rot_tol_rad: float = 1e-4
     null_gain: float = 0.0  # > 0: pull towards mid-range in the Jacobian's null space (avoids limits)
     stall_iters: int = 5  # restart when the error shrank by < 2 % over this many iterations
+    # a restart starts inside the middle of each joint's range, this share of the range left out at either
+    # end: a descent that starts against a limit stalls there (measured on the Panda, 500 targets: median
+    # 0.84 -> 0.38 ms, 2.75 -> 1.83 attempts, still 100 %)
+    restart_margin: float = 0.15
 
 
 @dataclass(frozen=True)
@@ -269,7 +273,11 @@ class ArmKinematics:
         best = (np.inf, np.inf)
         iters_total = 0
         for attempt in range(cfg.max_restarts + 1):
-            start = self.clip(np.array(q_seed, dtype=float)) if (attempt == 0 and q_seed is not None) else self.random_q(rng)
+            if attempt == 0 and q_seed is not None:
+                start = self.clip(np.array(q_seed, dtype=float))
+            else:
+                m = cfg.restart_margin * (self.upper - self.lower)
+                start = rng.uniform(self.lower + m, self.upper - m)
             q, it = self._solve(T_root_target, start, cfg)
             iters_total += it
             e = self.pose_error(T_root_target, self.fk(q))
