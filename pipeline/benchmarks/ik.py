@@ -14,7 +14,7 @@ from robots.kinematics import IKConfig
 from robots.robot import Robot
 from robots.robot_file import resolve_robot
 from .machine import machine_info
-from .numpy_chain import IKConfig as ChainIKConfig, chain_from_urdf
+from .numpy_chain import CHAIN_IK, chain_from_urdf
 
 __all__ = ["ik_benchmark"]
 
@@ -89,7 +89,7 @@ def ik_benchmark(n_targets: int = 500, seed: int = 0, baseline: bool = True, bas
             r = robot.ik(T, rng, cfg=cfg)
             return bool(r.success and within(r.q)), r.attempts
 
-        ccfg = ChainIKConfig()
+        ccfg = CHAIN_IK
 
         def old(T):
             r = chain.ik(robot.T_base_world @ T @ np.linalg.inv(T_off), rng, cfg=ccfg)

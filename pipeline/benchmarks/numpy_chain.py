@@ -1,4 +1,5 @@
-"""Serial-chain kinematics in numpy, parsed from a URDF: FK, geometric Jacobian, damped-least-squares IK.
+"""The hand-written numpy serial chain the product used before Pinocchio, kept as the IK benchmark's
+baseline (:mod:`pipeline.benchmarks.ik`): FK, geometric Jacobian, damped-least-squares IK, parsed from a URDF.
 
 Independent of PyBullet, so planners and tests can use it (and a tiny analytic robot) freely. The chain
 frame is the URDF's root link (for the PR2, ``base_link``); a fixed value is used for joints that are not
@@ -14,8 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from mocap_io.transforms import axis_angle_matrices, matrix_to_rotvec, rpy_to_matrix, wrap_to_pi
+from robots.kinematics import IKConfig, IKResult
 
-__all__ = ["JointSpec", "KinematicChain", "IKConfig", "IKResult", "chain_from_urdf", "urdf_root_link"]
+__all__ = ["JointSpec", "KinematicChain", "CHAIN_IK", "chain_from_urdf", "urdf_root_link"]
 
 log = logging.getLogger(__name__)
 
@@ -45,37 +47,8 @@ def _origin(el) -> np.ndarray:
     return T
 
 
-@dataclass(frozen=True)
-class IKConfig:
-    """Damped-least-squares IK with random restarts. Success: within ``pos_tol_m`` and ``rot_tol_rad`` of
-    the target, inside the joint limits."""
-
-    pos_tol_m: float = 1e-3
-    rot_tol_rad: float = 1e-2
-    max_iters: int = 100
-    max_restarts: int = 30
-    damping: float = 0.02
-    max_step_rad: float = 0.4
-    inner_pos_tol_m: float = 1e-5  # iterate to this before declaring convergence
-    inner_rot_tol_rad: float = 1e-4
-    null_gain: float = 0.0  # > 0: pull towards mid-range in the Jacobian's null space (avoids limits)
-    stall_iters: int = 10  # restart when the error shrank by < 2 % over this many iterations
-
-
-@dataclass(frozen=True)
-class IKResult:
-    """Outcome of one IK call. ``q`` is None on failure; errors are those of the best attempt."""
-
-    q: np.ndarray | None
-    pos_err_m: float
-    rot_err_rad: float
-    attempts: int
-    iterations: int
-    reason: str = ""
-
-    @property
-    def success(self) -> bool:
-        return self.q is not None
+#: the numpy chain's own IK settings, as it ran in the product (the new IK's defaults differ)
+CHAIN_IK = IKConfig(max_iters=100, max_step_rad=0.4, stall_iters=10, restart_margin=0.0)
 
 
 @dataclass
@@ -214,7 +187,7 @@ class KinematicChain:
         return e
 
     def ik(self, T_root_target: np.ndarray, rng: np.random.Generator, q_seed: np.ndarray | None = None,
-           cfg: IKConfig = IKConfig()) -> IKResult:
+           cfg: IKConfig = CHAIN_IK) -> IKResult:
         """IK to a 4x4 tip pose in the root frame. Attempt 0 starts at ``q_seed`` (if given), later
         attempts at uniform random configurations. Joint limits are enforced by clipping every step;
         success means within ``cfg.pos_tol_m`` and ``cfg.rot_tol_rad``."""

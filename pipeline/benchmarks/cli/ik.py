@@ -4,22 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 from pathlib import Path
 
 from mocap_io.atomic import atomic_write_text
 from pipeline.benchmarks.ik import ik_benchmark
-
-ROOT = Path(__file__).resolve().parents[3]
-
-
-def _commit() -> str:
-    try:
-        return subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short=10", "HEAD"], capture_output=True,
-                              text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
+from pipeline.sources import git_commit
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
@@ -36,7 +25,7 @@ def main(argv: list[str] | None = None) -> int:
         if i == n or i % 50 == 0:
             print(f"\r  {name}: {i}/{n}", end="\n" if i == n else "", flush=True)
 
-    out = {"commit": _commit(), "robots": {}}
+    out = {"commit": git_commit(), "robots": {}}
     ok = True
     for name in [s.strip() for s in a.robots.split(",") if s.strip()]:
         print(f"{name}:")
