@@ -106,6 +106,8 @@ def breakdown(df: pd.DataFrame) -> pd.DataFrame:
                      "clearance_share": float(d["clearance_time_s"].sum()) / T,
                      "projection_share": float(d["projection_time_s"].sum()) / T,
                      "ik_share": float(d["ik_time_s"].sum()) / T,
+                     # planning time over the time inside PyBullet's queries (checks and clearance)
+                     "time_over_queries": T / max(float(d["check_time_s"].sum()) + float(d["clearance_time_s"].sum()), 1e-9),
                      "median_checks": float(d["collision_checks"].median()),
                      "raw_check_us": float(d["check_cost_us"].median()),
                      "check_us_in_planner": 1e6 * float(d["check_time_s"].sum()) / max(float(d["collision_checks"].sum()), 1.0)})
@@ -113,10 +115,12 @@ def breakdown(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def breakdown_markdown(b: pd.DataFrame) -> str:
-    lines = ["| robot | task | method | solved | median s | checks | clearance queries | projection | IK | median checks "
-             "| raw check us | check us in planner |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| robot | task | method | solved | median s | checks | clearance queries | planning / queries | projection "
+             "| IK | median checks | raw check us | check us in planner |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in b.itertuples():
         lines.append(f"| {r.robot} | {r.task} | {r.method} | {r.n} | {r.median_s:.2f} | {r.checks_share:.0%} | "
-                     f"{r.clearance_share:.0%} | {r.projection_share:.0%} | {r.ik_share:.0%} | {r.median_checks:.0f} | "
+                     f"{r.clearance_share:.0%} | {r.time_over_queries:.1f}x | {r.projection_share:.0%} | {r.ik_share:.0%} | "
+                     f"{r.median_checks:.0f} | "
                      f"{r.raw_check_us:.0f} | {r.check_us_in_planner:.0f} |")
     return "\n".join(lines) + "\n"
