@@ -54,3 +54,51 @@ def test_a_bad_robot_file_names_the_file_key_and_reason(tmp_path, old, new, matc
 def test_unknown_robot_name():
     with pytest.raises(RobotFileError, match=r"unknown robot 'ur99'; robots: .*panda.*pr2"):
         get_robot("ur99")
+
+
+URDF = """<robot name="two_link">
+  <link name="base"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>
+  <link name="upper"><collision><origin xyz="0.15 0 0"/><geometry><mesh filename="meshes/bar.stl"/></geometry></collision>
+    <inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="fore"><collision><origin xyz="0.15 0 0"/><geometry><mesh filename="meshes/bar.stl"/></geometry></collision>
+    <inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="hand"/>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="10" velocity="1"/></joint>
+  <joint name="elbow" type="continuous"><parent link="upper"/><child link="fore"/><origin xyz="0.3 0 0"/>
+    <axis xyz="0 0 1"/><limit effort="10" velocity="1"/></joint>
+  <joint name="wrist" type="fixed"><parent link="fore"/><child link="hand"/><origin xyz="0.3 0 0"/></joint>
+</robot>
+"""
+
+
+def test_your_own_arm_from_a_urdf_file_with_relative_meshes(tmp_path, client):
+    """A robot file beside its URDF, meshes relative to it, no gripper: it loads, its kinematics agree with
+    PyBullet's, and its IK reaches a pose."""
+    import trimesh
+
+    from robots.robot import Robot
+
+    (tmp_path / "meshes").mkdir()
+    trimesh.creation.box([0.3, 0.04, 0.04]).export(tmp_path / "meshes" / "bar.stl")
+    (tmp_path / "arm.urdf").write_text(URDF)
+    f = _write(tmp_path, '[robot]\nname = "two_link"\n[urdf]\nfile = "arm.urdf"\n[arm]\ntool = "hand"\n'
+                         'joints = ["shoulder", "elbow"]\nrest = [0.3, 0.5]\n')
+    spec = load_robot_file(f)
+    assert spec.gripper is None and list(spec.kinematics().continuous) == [False, True]
+    robot = Robot.load(client, spec)
+    q = np.array([0.4, -0.7])
+    robot.set_arm(q)
+    assert np.allclose(robot.fk(q), robot.pybullet_tool_pose(), atol=1e-9)
+    x = robot.fk(q)[:3, 3]
+    assert np.isclose(np.hypot(x[0], x[1]), np.hypot(0.3 + 0.3 * np.cos(-0.7), 0.3 * np.sin(-0.7)))
+    r = robot.ik(robot.fk(np.array([-0.2, 1.1])), np.random.default_rng(0))
+    assert r.success
+
+
+def test_a_mesh_the_urdf_names_but_that_is_missing(tmp_path):
+    (tmp_path / "arm.urdf").write_text(URDF)
+    f = _write(tmp_path, '[robot]\nname = "two_link"\n[urdf]\nfile = "arm.urdf"\n[arm]\ntool = "hand"\n'
+                         'joints = ["shoulder", "elbow"]\nrest = [0.3, 0.5]\n')
+    with pytest.raises(RobotFileError, match=r"arm.urdf: mesh 'meshes/bar.stl' not found"):
+        load_robot_file(f)
