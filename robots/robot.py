@@ -88,8 +88,8 @@ def render_urdf(urdf: Path) -> Path:
 class Robot:
     """A robot file's robot loaded into an explicit PyBullet client. Use :meth:`load`.
 
-    ``self.kin`` is the arm's Pinocchio kinematics in base coordinates; :meth:`fk` / :meth:`ik` work in the
-    world frame (``T_world_tool``). ``tool_link`` is the PyBullet index of the tool link, ``T_link_tool`` the
+    ``self.kin`` is the arm's Pinocchio kinematics in the URDF root's coordinates, ``T_world_base`` the URDF
+    root in the world (a task places ``[arm] root``); :meth:`fk` / :meth:`ik` work in the world frame. ``tool_link`` is the PyBullet index of the tool link, ``T_link_tool`` the
     tool frame in it.
     """
 
@@ -127,6 +127,7 @@ class Robot:
         ``for_rendering`` uses meshes with repaired normals; ``urdf`` replaces the robot file's URDF (the
         collision URDF of :mod:`robots.collision`)."""
         T = np.eye(4) if T_world_base is None else np.asarray(T_world_base, dtype=float)
+        T = T @ inv_pose(spec.T_urdfroot_root)  # the base pose places [arm] root; PyBullet takes the URDF's root
         p, q = pq_from_pose(T)
         flags = pb.URDF_USE_SELF_COLLISION if self_collision else 0
         f = Path(urdf or spec.urdf)
@@ -144,8 +145,8 @@ class Robot:
         return robot
 
     def set_base(self, T_world_base: np.ndarray) -> None:
-        """Move the robot's base (a placement search tries many)."""
-        self.T_world_base = np.array(T_world_base, dtype=float)
+        """Move the robot's base, the robot file's ``[arm] root`` (a placement search tries many)."""
+        self.T_world_base = np.array(T_world_base, dtype=float) @ inv_pose(self.spec.T_urdfroot_root)
         self.T_base_world = inv_pose(self.T_world_base)
         # PyBullet places a base by its centre of mass frame, not by the URDF link frame
         dyn = pb.getDynamicsInfo(self.body, -1, physicsClientId=self.client)

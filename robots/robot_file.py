@@ -18,17 +18,18 @@ import logging
 import re
 import tomllib
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from mocap_io.atomic import atomic_write_text
 from pipeline.errors import InputError, ModelError
 from pipeline.paths import user_cache_dir
 from pipeline.tables import Table, sub_pose
-from .kinematics import ArmKinematics
+from .kinematics import ArmKinematics, revolute_xml
 
 __all__ = ["RobotFileError", "GripperMode", "GripperSpec", "RobotSpec", "ROBOT_NAMES", "ROBOTS_DIR", "get_robot",
            "load_robot_file", "resolve_robot"]
@@ -88,6 +89,8 @@ class RobotSpec:
     velocity_rad_s: np.ndarray | None = None  # None: the URDF's
     acceleration_rad_s2: np.ndarray | None = None
     counterbalance: bool = True
+    root: str = ""  # the link a task's base pose places ("": the URDF's root link)
+    T_urdfroot_root: np.ndarray = field(default_factory=lambda: np.eye(4))
     sample_fixed: tuple[str, ...] = ()  # held joints a task may set: sampled when finding self-collision pairs
     digest: str = ""
 
@@ -245,6 +248,7 @@ def load_robot_file(path: Path | str) -> RobotSpec:
     u.done()
     a = root.sub("arm", required=True)
     tool = a.get("tool", str, required=True)
+    root_link = a.get("root", str, "")
     joints = _names(a, "joints", required=True)
     if not joints:
         raise a.err("joints", "the arm needs at least one joint")
@@ -269,12 +273,35 @@ def load_robot_file(path: Path | str) -> RobotSpec:
             raise co.err("sample_fixed", f"{n!r} is not a joint of [fixed]")
     co.done()
     urdf = _resolved_urdf(source, file)
-    spec = RobotSpec(name=name, file=file, description=description, source=source, urdf=urdf, tool_link=tool,
+    spec = RobotSpec(name=name, file=file, description=description, source=source, urdf=urdf, tool_link=tool, root=root_link,
                      T_link_tool=T_link_tool, arm_joints=joints, rest=rest, fixed=fixed, gripper=gripper,
                      velocity_rad_s=vel, acceleration_rad_s2=acc, counterbalance=counter, sample_fixed=sample_fixed,
                      digest=hashlib.sha256(data + urdf.read_bytes()).hexdigest()[:16])
     _check_names(spec, a, fx, root)
+    if root_link:
+        spec = replace(spec, T_urdfroot_root=_root_pose(spec, a))
     return spec
+
+
+def _root_pose(spec: RobotSpec, arm: Table) -> np.ndarray:
+    """``T_urdfroot_root``: where ``[arm] root`` sits in the URDF's root link; it must not move with the arm."""
+    xml, _ = revolute_xml(spec.urdf.read_text())
+    full = pin.buildModelFromXML(xml)
+    if not full.existFrame(spec.root):
+        raise arm.err("root", f"no link {spec.root!r} in {spec.source.name}")
+    f = full.frames[full.getFrameId(spec.root)]
+    k = f.parentJoint
+    while k > 0:
+        if full.names[k] in spec.arm_joints:
+            raise arm.err("root", f"{spec.root!r} moves with the arm joint {full.names[k]!r}; the root is where the "
+                                  "arm is mounted")
+        k = full.parents[k]
+    q = pin.neutral(full)
+    for j, v in spec.fixed.items():
+        q[full.joints[full.getJointId(j)].idx_q] = v
+    data = full.createData()
+    pin.framesForwardKinematics(full, data, q)
+    return data.oMf[full.getFrameId(spec.root)].homogeneous.copy()
 
 
 def _check_names(spec: RobotSpec, arm: Table, fixed: Table, root: Table) -> None:

@@ -102,3 +102,32 @@ def test_a_mesh_the_urdf_names_but_that_is_missing(tmp_path):
                          'joints = ["shoulder", "elbow"]\nrest = [0.3, 0.5]\n')
     with pytest.raises(RobotFileError, match=r"arm.urdf: mesh 'meshes/bar.stl' not found"):
         load_robot_file(f)
+
+
+def test_the_base_pose_places_the_arm_root(tmp_path, client):
+    """``[arm] root``: a task's base pose places that link (here one 0.1 m above the URDF's root), and a root
+    that moves with the arm is refused."""
+    from mocap_io.transforms import make_pose, rpy_to_matrix
+    from robots.robot import Robot
+
+    (tmp_path / "meshes").mkdir()
+    import trimesh
+    trimesh.creation.box([0.3, 0.04, 0.04]).export(tmp_path / "meshes" / "bar.stl")
+    urdf = URDF.replace('<joint name="shoulder" type="revolute"><parent link="base"/>',
+                        '<link name="mount"/><joint name="mount_joint" type="fixed"><parent link="base"/>'
+                        '<child link="mount"/><origin xyz="0 0 0.1"/></joint>'
+                        '<joint name="shoulder" type="revolute"><parent link="mount"/>')
+    (tmp_path / "arm.urdf").write_text(urdf)
+    body = ('[robot]\nname = "two_link"\n[urdf]\nfile = "arm.urdf"\n[arm]\ntool = "hand"\nroot = "{}"\n'
+            'joints = ["shoulder", "elbow"]\nrest = [0.3, 0.5]\n')
+    spec = load_robot_file(_write(tmp_path, body.format("mount")))
+    T = make_pose(rpy_to_matrix(np.array([0.0, 0.0, 0.7])), [1.0, 2.0, 0.5])
+    robot = Robot.load(client, spec, T)
+    q = np.zeros(2)
+    robot.set_arm(q)
+    assert np.allclose(robot.model().joint_origins(q)[0], T[:3, 3], atol=1e-9)  # the shoulder sits on the mount
+    assert np.allclose(robot.fk(q), robot.pybullet_tool_pose(), atol=1e-9)
+    robot.set_base(T)
+    assert np.allclose(robot.fk(q), robot.pybullet_tool_pose(), atol=1e-9)
+    with pytest.raises(RobotFileError, match=r"\[arm\] root: 'fore' moves with the arm joint 'elbow'"):
+        load_robot_file(_write(tmp_path, body.format("fore")))
