@@ -24,7 +24,7 @@ from scipy.linalg.lapack import dposv as _posv
 from mocap_io.transforms import wrap_to_pi
 from pipeline.errors import ModelError
 
-__all__ = ["ArmKinematics", "IKConfig", "IKResult", "revolute_xml"]
+__all__ = ["ArmKinematics", "JointLimits", "IKConfig", "IKResult", "revolute_xml"]
 
 log = logging.getLogger(__name__)
 
@@ -90,7 +90,35 @@ def _dls_step(J: np.ndarray, e: np.ndarray, lam2: float) -> np.ndarray:
     return J.T @ (x if info == 0 else np.linalg.lstsq(A, e, rcond=None)[0])
 
 
-class ArmKinematics:
+class JointLimits:
+    """Joint-limit helpers over ``lower``, ``upper`` and ``continuous`` (continuous joints wrap to [-pi, pi]),
+    and the pose error that IK descends."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    continuous: np.ndarray
+
+    def random_q(self, rng: np.random.Generator) -> np.ndarray:
+        return rng.uniform(self.lower, self.upper)
+
+    def clip(self, q: np.ndarray) -> np.ndarray:
+        q = np.where(self.continuous, wrap_to_pi(q), q)
+        return np.clip(q, self.lower, self.upper)
+
+    def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
+        nc = ~self.continuous
+        return bool(np.all(q[nc] >= self.lower[nc] - tol) and np.all(q[nc] <= self.upper[nc] + tol))
+
+    @staticmethod
+    def pose_error(T_target: np.ndarray, T: np.ndarray) -> np.ndarray:
+        """6-vector (dp; rotvec) that takes T to T_target, both in the root frame."""
+        e = np.empty(6)
+        e[:3] = T_target[:3, 3] - T[:3, 3]
+        e[3:] = pin.log3(T_target[:3, :3] @ T[:3, :3].T)
+        return e
+
+
+class ArmKinematics(JointLimits):
     """One arm of a URDF on Pinocchio, in the frame of the URDF's root link.
 
     ``tool_link`` is a link (or frame) of the URDF, ``T_link_tool`` the tool frame in it; ``arm_joints`` the
@@ -194,24 +222,6 @@ class ArmKinematics:
         pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
         return np.array([self.data.oMi[j].translation for j in self.joint_ids])
 
-    def random_q(self, rng: np.random.Generator) -> np.ndarray:
-        return rng.uniform(self.lower, self.upper)
-
-    def clip(self, q: np.ndarray) -> np.ndarray:
-        q = np.where(self.continuous, wrap_to_pi(q), q)
-        return np.clip(q, self.lower, self.upper)
-
-    def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
-        nc = ~self.continuous
-        return bool(np.all(q[nc] >= self.lower[nc] - tol) and np.all(q[nc] <= self.upper[nc] + tol))
-
-    @staticmethod
-    def pose_error(T_target: np.ndarray, T: np.ndarray) -> np.ndarray:
-        """6-vector (dp; rotvec) that takes T to T_target, both in the root frame."""
-        e = np.empty(6)
-        e[:3] = T_target[:3, 3] - T[:3, 3]
-        e[3:] = pin.log3(T_target[:3, :3] @ T[:3, :3].T)
-        return e
 
     # ------------------------------------------------------------------ IK
     def _error(self, T_target: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:

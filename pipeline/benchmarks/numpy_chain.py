@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mocap_io.transforms import axis_angle_matrices, matrix_to_rotvec, rpy_to_matrix, wrap_to_pi
-from robots.kinematics import IKConfig, IKResult
+from mocap_io.transforms import axis_angle_matrices, rpy_to_matrix
+from robots.kinematics import IKConfig, IKResult, JointLimits
 
 __all__ = ["JointSpec", "KinematicChain", "CHAIN_IK", "chain_from_urdf", "urdf_root_link"]
 
@@ -52,7 +52,7 @@ CHAIN_IK = IKConfig(max_iters=100, max_step_rad=0.4, stall_iters=10, restart_mar
 
 
 @dataclass
-class KinematicChain:
+class KinematicChain(JointLimits):
     """A serial chain from ``root`` to ``tip``. Active joints are the movable joints in ``active``;
     other movable joints are held at ``fixed_values`` (e.g. the torso height)."""
 
@@ -166,25 +166,6 @@ class KinematicChain:
             J[:3, pri] = a[pri].T
             J[3:, pri] = 0.0
         return J, T
-
-    def random_q(self, rng: np.random.Generator) -> np.ndarray:
-        return rng.uniform(self.lower, self.upper)
-
-    def clip(self, q: np.ndarray) -> np.ndarray:
-        q = np.where(self.continuous, wrap_to_pi(q), q)
-        return np.clip(q, self.lower, self.upper)
-
-    def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
-        nc = ~self.continuous
-        return bool(np.all(q[nc] >= self.lower[nc] - tol) and np.all(q[nc] <= self.upper[nc] + tol))
-
-    @staticmethod
-    def pose_error(T_target: np.ndarray, T: np.ndarray) -> np.ndarray:
-        """6-vector (dp; rotvec) that takes T to T_target, both in the root frame."""
-        e = np.empty(6)
-        e[:3] = T_target[:3, 3] - T[:3, 3]
-        e[3:] = matrix_to_rotvec(T_target[:3, :3] @ T[:3, :3].T)
-        return e
 
     def ik(self, T_root_target: np.ndarray, rng: np.random.Generator, q_seed: np.ndarray | None = None,
            cfg: IKConfig = CHAIN_IK) -> IKResult:
