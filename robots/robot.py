@@ -148,10 +148,14 @@ class Robot:
         """Move the robot's base, the robot file's ``[arm] root`` (a placement search tries many)."""
         self.T_world_base = np.array(T_world_base, dtype=float) @ inv_pose(self.spec.T_urdfroot_root)
         self.T_base_world = inv_pose(self.T_world_base)
-        # PyBullet places a base by its centre of mass frame, not by the URDF link frame
-        dyn = pb.getDynamicsInfo(self.body, -1, physicsClientId=self.client)
-        p, q = pq_from_pose(self.T_world_base @ pose_from_pq(np.array(dyn[3]), np.array(dyn[4])))
+        p, q = pq_from_pose(self.T_world_base @ self._T_base_com())
         pb.resetBasePositionAndOrientation(self.body, p.tolist(), q.tolist(), physicsClientId=self.client)
+
+    def _T_base_com(self) -> np.ndarray:
+        """The base's centre-of-mass frame in its URDF link frame: PyBullet places and reports a base by the
+        former."""
+        dyn = pb.getDynamicsInfo(self.body, -1, physicsClientId=self.client)
+        return pose_from_pq(np.array(dyn[3]), np.array(dyn[4]))
 
     # ------------------------------------------------------------------ joints
     def set_joint(self, name: str, value: float) -> None:
@@ -228,10 +232,19 @@ class Robot:
         """The arm as a world-frame ``RobotModel`` (see :mod:`pipeline.planning.problem`)."""
         return ArmModel(self.kin, self.T_world_base)
 
+    def link_pose(self, j: int) -> np.ndarray:
+        """``T_world_link`` of link ``j`` (PyBullet index, -1 the base) as PyBullet computes it for the
+        current joint state, in the URDF link frame."""
+        c = self.client
+        if j < 0:
+            p, q = pb.getBasePositionAndOrientation(self.body, physicsClientId=c)
+            return pose_from_pq(np.array(p), np.array(q)) @ inv_pose(self._T_base_com())
+        s = pb.getLinkState(self.body, j, computeForwardKinematics=True, physicsClientId=c)
+        return pose_from_pq(np.array(s[4]), np.array(s[5]))
+
     def tool_link_pose(self) -> np.ndarray:
         """``T_world_link`` of the tool link as PyBullet computes it for the current joint state."""
-        s = pb.getLinkState(self.body, self.tool_link, computeForwardKinematics=True, physicsClientId=self.client)
-        return pose_from_pq(np.array(s[4]), np.array(s[5]))
+        return self.link_pose(self.tool_link)
 
     def pybullet_tool_pose(self) -> np.ndarray:
         """``T_world_tool`` as PyBullet computes it for the current joint state (for cross-checks)."""

@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import logging
 import xml.etree.ElementTree as ET
+from functools import lru_cache
 from pathlib import Path
 
 import coal
@@ -30,7 +31,7 @@ import numpy as np
 import trimesh
 
 from mocap_io.atomic import atomic_write_text
-from mocap_io.transforms import make_pose, pose_from_pq, rpy_to_matrix
+from mocap_io.transforms import make_pose, rpy_to_matrix
 from pipeline.bullet import pb
 from pipeline.paths import user_cache_dir
 from .robot import Robot
@@ -102,10 +103,13 @@ def _geometry_mesh(geom) -> trimesh.Trimesh | None:
     return None
 
 
-def link_meshes(urdf: Path) -> dict[str, trimesh.Trimesh]:
-    """Each link's collision geometry as one triangle mesh in the link frame (the real shape, not hulls)."""
+def link_meshes(urdf: Path, only: frozenset | None = None) -> dict[str, trimesh.Trimesh]:
+    """Each link's (or each of ``only``'s) collision geometry as one triangle mesh in the link frame (the
+    real shape, not hulls)."""
     out = {}
     for link in ET.parse(urdf).getroot().findall("link"):
+        if only is not None and link.get("name") not in only:
+            continue
         parts = []
         for col in link.findall("collision"):
             g = col.find("geometry")
@@ -117,6 +121,12 @@ def link_meshes(urdf: Path) -> dict[str, trimesh.Trimesh]:
     return out
 
 
+@lru_cache(maxsize=16)
+def link_bvhs(urdf: Path, names: frozenset | None = None) -> dict:
+    """Coal BVHs of the real link meshes (of ``names``, or all), built once per URDF and read-only after."""
+    return {n: _bvh(m) for n, m in link_meshes(urdf, names).items()}
+
+
 def _bvh(mesh: trimesh.Trimesh):
     m = coal.BVHModelOBBRSS()
     m.beginModel(len(mesh.faces), len(mesh.vertices))
@@ -126,22 +136,12 @@ def _bvh(mesh: trimesh.Trimesh):
     return m
 
 
-def _link_pose(robot: Robot, j: int) -> np.ndarray:
-    c = robot.client
-    if j < 0:  # the base: its URDF frame from the centre-of-mass frame PyBullet reports
-        p, q = pb.getBasePositionAndOrientation(robot.body, physicsClientId=c)
-        dyn = pb.getDynamicsInfo(robot.body, -1, physicsClientId=c)
-        return pose_from_pq(np.array(p), np.array(q)) @ np.linalg.inv(pose_from_pq(np.array(dyn[3]), np.array(dyn[4])))
-    s = pb.getLinkState(robot.body, j, computeForwardKinematics=True, physicsClientId=c)
-    return pose_from_pq(np.array(s[4]), np.array(s[5]))
-
-
 def real_meshes_collide(robot: Robot, bvhs: dict, a: int, b: int) -> bool:
     """Do links ``a`` and ``b`` (PyBullet indices) intersect as real triangle meshes in the current state?"""
     na, nb = robot.link_name[a], robot.link_name[b]
     if na not in bvhs or nb not in bvhs:
         return True  # no mesh to test: trust the hulls
-    Ta, Tb = _link_pose(robot, a), _link_pose(robot, b)
+    Ta, Tb = robot.link_pose(a), robot.link_pose(b)
     req, res = coal.CollisionRequest(), coal.CollisionResult()
     return coal.collide(bvhs[na], coal.Transform3s(Ta[:3, :3], Ta[:3, 3]), bvhs[nb],
                         coal.Transform3s(Tb[:3, :3], Tb[:3, 3]), req, res) > 0
@@ -155,7 +155,7 @@ class MeshConfirmer:
         idx = robot.link_index
         self.pairs = {tuple(sorted((idx[a], idx[b]))) for a, b in pairs if a in idx and b in idx}
         names = {robot.link_name[j] for p in self.pairs for j in p}
-        self.bvhs = {n: _bvh(m) for n, m in link_meshes(robot.spec.urdf).items() if n in names}
+        self.bvhs = link_bvhs(robot.spec.urdf, frozenset(names))
         self.n_confirms = 0
 
     def real(self, a: int, b: int) -> bool:
@@ -197,7 +197,7 @@ def _sample(robot: Robot, pairs: list, rng: np.random.Generator, n_samples: int)
 def _false_overlaps(robot: Robot, where: dict, adjacent: set) -> dict:
     """Pairs whose hulls touched at sampled configurations where the real meshes mostly do not: pair ->
     (hull contacts re-tested, real contacts among them)."""
-    bvhs = {n: _bvh(m) for n, m in link_meshes(robot.spec.urdf).items()}
+    bvhs = link_bvhs(robot.spec.urdf)
     out = {}
     for p, qs in where.items():
         if not qs or p in adjacent:
