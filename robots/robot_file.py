@@ -23,13 +23,12 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from mocap_io.atomic import atomic_write_text
 from pipeline.errors import InputError, ModelError
 from pipeline.paths import user_cache_dir
 from pipeline.tables import Table, sub_pose
-from .kinematics import ArmKinematics, revolute_xml
+from .kinematics import ArmKinematics
 
 __all__ = ["RobotFileError", "GripperMode", "GripperSpec", "RobotSpec", "ROBOT_NAMES", "ROBOTS_DIR", "get_robot",
            "load_robot_file", "resolve_robot"]
@@ -277,35 +276,28 @@ def load_robot_file(path: Path | str) -> RobotSpec:
                      T_link_tool=T_link_tool, arm_joints=joints, rest=rest, fixed=fixed, gripper=gripper,
                      velocity_rad_s=vel, acceleration_rad_s2=acc, counterbalance=counter, sample_fixed=sample_fixed,
                      digest=hashlib.sha256(data + urdf.read_bytes()).hexdigest()[:16])
-    _check_names(spec, a, fx, root)
+    kin = _check_names(spec, a, fx, root)
     if root_link:
-        spec = replace(spec, T_urdfroot_root=_root_pose(spec, a))
+        spec = replace(spec, T_urdfroot_root=_root_pose(spec, kin, a))
     return spec
 
 
-def _root_pose(spec: RobotSpec, arm: Table) -> np.ndarray:
-    """``T_urdfroot_root``: where ``[arm] root`` sits in the URDF's root link; it must not move with the arm."""
-    xml, _ = revolute_xml(spec.urdf.read_text())
-    full = pin.buildModelFromXML(xml)
-    if not full.existFrame(spec.root):
+def _root_pose(spec: RobotSpec, kin: ArmKinematics, arm: Table) -> np.ndarray:
+    """``T_urdfroot_root``: where ``[arm] root`` sits in the URDF's root link; it must not move with the arm.
+    In the arm's reduced model a link upstream of the arm hangs from the universe at a fixed placement."""
+    m = kin.model
+    if not m.existFrame(spec.root):
         raise arm.err("root", f"no link {spec.root!r} in {spec.source.name}")
-    f = full.frames[full.getFrameId(spec.root)]
-    k = f.parentJoint
-    while k > 0:
-        if full.names[k] in spec.arm_joints:
-            raise arm.err("root", f"{spec.root!r} moves with the arm joint {full.names[k]!r}; the root is where the "
-                                  "arm is mounted")
-        k = full.parents[k]
-    q = pin.neutral(full)
-    for j, v in spec.fixed.items():
-        q[full.joints[full.getJointId(j)].idx_q] = v
-    data = full.createData()
-    pin.framesForwardKinematics(full, data, q)
-    return data.oMf[full.getFrameId(spec.root)].homogeneous.copy()
+    f = m.frames[m.getFrameId(spec.root)]
+    if f.parentJoint > 0:
+        raise arm.err("root", f"{spec.root!r} moves with the arm joint {m.names[f.parentJoint]!r}; the root is where "
+                              "the arm is mounted")
+    return f.placement.homogeneous.copy()
 
 
-def _check_names(spec: RobotSpec, arm: Table, fixed: Table, root: Table) -> None:
-    """Every named link and joint exists, the arm joints are on the tool's chain (via the kinematics)."""
+def _check_names(spec: RobotSpec, arm: Table, fixed: Table, root: Table) -> ArmKinematics:
+    """Every named link and joint exists, the arm joints are on the tool's chain and the rest inside the
+    limits; returns the arm's kinematics, built for the check."""
     xml = spec.urdf.read_text()
     links = set(re.findall(r'<link\s+name="([^"]+)"', xml))
     joints = set(re.findall(r'<joint\s+name="([^"]+)"', xml))
@@ -337,6 +329,7 @@ def _check_names(spec: RobotSpec, arm: Table, fixed: Table, root: Table) -> None
         k = int(bad[0])
         raise arm.err("rest", f"{spec.arm_joints[k]} = {spec.rest[k]:.3f} rad is outside its limits "
                               f"{lo[k]:.3f}..{hi[k]:.3f}")
+    return kin
 
 
 @lru_cache(maxsize=None)
@@ -351,11 +344,22 @@ def get_robot(name: str) -> RobotSpec:
     return _builtin(name)
 
 
+@lru_cache(maxsize=32)
+def _file(path: str, mtime_ns: int, size: int) -> RobotSpec:
+    return load_robot_file(path)
+
+
 def resolve_robot(name_or_path: str | Path) -> RobotSpec:
-    """A built-in robot's name, or the path of a robot file."""
+    """A built-in robot's name, or the path of a robot file (read once per process while the file is
+    unchanged: a task file, its scenes and the command line all ask for it)."""
     s = str(name_or_path)
     if s in ROBOT_NAMES:
         return get_robot(s)
     if s.endswith(".toml") or "/" in s:
-        return load_robot_file(s)
+        f = Path(s).resolve()
+        try:
+            st = f.stat()
+        except OSError:
+            return load_robot_file(f)  # says the file is missing
+        return _file(str(f), st.st_mtime_ns, st.st_size)
     return get_robot(s)
