@@ -51,7 +51,8 @@ def _per_call_us(f, qs) -> float:
     return (time.perf_counter() - t0) / len(qs) * 1e6
 
 
-def _run(name, solve, targets, ok_check, progress) -> dict:
+def _run(name, solve, targets, progress) -> dict:
+    """``solve(T) -> (ok, attempts)`` on every target, timed one call at a time."""
     r = {"ok": [], "time_s": [], "attempts": []}
     for i, T in enumerate(targets):
         t0 = time.perf_counter()
@@ -95,11 +96,11 @@ def ik_benchmark(n_targets: int = 500, seed: int = 0, baseline: bool = True, bas
             r = chain.ik(robot.T_base_world @ T @ np.linalg.inv(T_off), rng, cfg=ccfg)
             return bool(r.success and within(r.q)), r.attempts
 
-        res = {"pinocchio": _run("pinocchio DLS", ours, targets, within, progress),
-               "numpy_chain": _run("numpy chain DLS", old, targets, within, progress)}
+        res = {"pinocchio": _run("pinocchio DLS", ours, targets, progress),
+               "numpy_chain": _run("numpy chain DLS", old, targets, progress)}
         if baseline:
             res["pybullet"] = _run("pybullet", lambda T: _pybullet_ik(robot, T, rng, cfg, baseline_restarts),
-                                   targets, within, progress)
+                                   targets, progress)
     finally:
         pb.disconnect(client)
     return _summary(res, timing, n_targets, seed, spec.name, cfg)

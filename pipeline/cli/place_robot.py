@@ -61,10 +61,9 @@ def main(argv: list[str] | None = None) -> int:
         learned = learned_for_task(task).constraints
         task = with_demo_endpoints(task, learned.T_ref_obj)
         try:  # a robot the task places already keeps its own grasp and held joints
-            placed = task.for_robot(spec.name).robot
+            t = task.for_robot(spec.name)
         except InputError:
-            placed = RobotPlacement(spec.name, np.eye(4), {}, ref)
-        t = replace(task.for_robot(spec.name) if placed.T_tool_object is not None else task, robot=placed)
+            t = replace(task, robot=RobotPlacement(spec.name, np.eye(4), {}, ref))
         print(f"{task.name}: searching a base for {spec.name} ...", flush=True)
         res = place_robot(t, learned, np.random.default_rng(a.seed), PlacementConfig(), say=print)
     except InputError as e:
