@@ -2,8 +2,8 @@
 
 One ``performCollisionDetection`` plus filtered ``getContactPoints`` per check. Pairs that cannot matter
 are filtered once at construction: links that never move relative to each other, adjacent links, and
-self-collision pairs that sampling shows never (or always) collide (:mod:`robots.self_collision`, which
-also decomposes the links whose convex hulls overlap falsely).
+self-collision pairs that sampling shows never (or always) collide (:mod:`robots.self_collision`). A hull
+contact of a pair whose hulls overlap falsely is confirmed on the real meshes before it counts.
 """
 from __future__ import annotations
 
