@@ -26,9 +26,10 @@ import numpy as np
 
 from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_bytes
-from mocap_io.transforms import pose_from_pq, pq_from_pose, rotation_angle
+from mocap_io.transforms import inv_pose, pose_from_pq, pq_from_pose, rotation_angle
 from tasks import build_scene
 from tasks.render import project, render
+from .compliance import Admittance, ComplianceConfig
 from .errors import ExecutionError
 from .retiming import Trajectory
 from .video import VideoWriter, compose_frame, montage
@@ -56,13 +57,15 @@ class ExecConfig:
     # success: the object within these of the goal when the settling ends, and at rest after a release
     goal_tol_m: float = 0.002
     goal_tol_deg: float = 2.0
+    # after a release no point of the object (the vertices of its convex pieces) may end farther than this
+    # from where it was put: a nut sagging onto its stud by its clearance and spinning a few degrees about
+    # it moves its corners by ~2 mm, a wheel turned 3 degrees on its hub moves its rim by 16 mm
     rest_tol_m: float = 0.005
-    rest_tol_deg: float = 3.0
     max_penetration_m: float = 0.0003  # anywhere, in any phase: a deeper run is never a success
     # jam: while the arm moves, the object in contact with the scene (summed normal force over
     # jam_contact_n) and held back from where the commanded arm would put it by more than jam_lag_m, or a
-    # joint behind its command by more than jam_tracking_rad, for jam_time_s; the arm then stops where it
-    # is and the run fails. A brushing contact presses hard but does not hold the object back: nominal
+    # joint behind its command by more than jam_tracking_rad, or the arm itself pressing on the scene with
+    # more than jam_contact_n, for jam_time_s; the arm then stops where it is and the run fails. A brushing contact presses hard but does not hold the object back: nominal
     # runs of the eight tasks (seed 0) reach 71 N (remove_nut) with the object within 0.1 mm of its
     # commanded pose and 0.003 rad of tracking error
     jam_contact_n: float = 5.0
@@ -74,6 +77,11 @@ class ExecConfig:
     T_refbody_error: tuple | None = None  # a 4x4 pose as nested tuples, or None
     # the object held off its modelled grasp by this (a 4x4 pose in the object's frame, or None)
     T_grasp_error: tuple | None = None
+    # the arm gives way to contact forces in the passage (pipeline.compliance)
+    compliance: ComplianceConfig = ComplianceConfig()
+    # an object that starts this close to the reference body rests on it or sits in its passage: in a world
+    # with a model error it starts where the reference body holds it, and the gripper closes on it there
+    start_contact_m: float = 0.002
     video: bool = True
     video_codec: str | None = None  # None: H.264 where the bundled ffmpeg has it, else mp4v
     fps: float = 30.0
@@ -114,9 +122,14 @@ class ExecutionMetrics:
     held_joints: int
     rest_error_mm: float | None = None  # tasks that let go: where the object came to rest
     rest_error_deg: float | None = None
+    rest_displacement_mm: float | None = None  # the farthest any point of the object ended from the goal
     max_tilt_deg: float | None = None  # tasks with a tilt limit (the cup)
     tilt_limit_deg: float | None = None
     jam: str = ""  # why the arm was stopped, with the numbers ("" when it was not)
+    compliance_offset_mm: float = 0.0  # the largest offset the compliance gave the object's commanded pose
+    compliance_offset_deg: float = 0.0
+    goal_on_reference: bool = True  # the goal error is measured where the reference body is (else: the hold)
+    max_lag_mm: float = 0.0  # the farthest the object was, in contact, from where the commanded arm held it
 
 
 @dataclass(frozen=True)
@@ -145,6 +158,9 @@ class _Rig:
     env: set
     T_obj0: np.ndarray
     T_tool_obj: np.ndarray  # the grasp as executed (the model's, or off it by T_grasp_error)
+    model: object = None  # the arm's world-frame kinematics (robots.robot.ArmModel)
+    # the goal is on the reference body (a nut on its stud), not in free space (the nut pulled off it)
+    goal_on_reference: bool = True
 
 
 def _hold_other_joints(robot, arm: set) -> list:
@@ -169,10 +185,29 @@ def _object_pose(rig: _Rig) -> np.ndarray:
     return pose_from_pq(*pb.getBasePositionAndOrientation(rig.scene.moving, physicsClientId=c))
 
 
-def _setup(task, traj: Trajectory, cfg: ExecConfig, c: int) -> _Rig:
+def _touches_reference(scene, T_world_obj: np.ndarray, within_m: float) -> bool:
+    """Whether the object at ``T_world_obj`` comes within ``within_m`` of the reference body (moves it)."""
+    scene.set_object_pose(T_world_obj)
+    return bool(pb.getClosestPoints(scene.moving, scene.reference, within_m, physicsClientId=scene.robot.client))
+
+
+def _start_pose(scene, cfg: ExecConfig, T_nominal: np.ndarray, T_world_error: np.ndarray) -> np.ndarray:
+    """Where the object starts: at the arm's grasp (``T_nominal``), or, when it starts within
+    ``start_contact_m`` of the reference body (resting on it, or in its passage), moved with the reference
+    body's model error ``T_world_error`` (world frame): the gripper then closes on it where it is."""
+    if np.allclose(T_world_error, np.eye(4)) or not _touches_reference(scene, T_nominal, cfg.start_contact_m):
+        return T_nominal
+    log.info("the %s starts on the %s: it starts moved with the %s's model error", scene.task.moving.name,
+             scene.task.reference.name, scene.task.reference.name)
+    return T_world_error @ T_nominal
+
+
+def _setup(task, traj: Trajectory, cfg: ExecConfig, c: int, T_world_error: np.ndarray) -> _Rig:
     """The scene in client ``c`` with gravity, the arm at the trajectory's start, the object held by a
-    fixed constraint at the grasp, every other joint held, and the arm's weight counterbalanced."""
-    scene = build_scene(task, c, with_robot=True, for_rendering=cfg.video, contact_breaking_threshold_m=None)
+    fixed constraint at the grasp, every other joint held, and the arm's weight counterbalanced.
+    ``T_world_error``: the reference body's model error in the world frame (see :func:`_start_pose`)."""
+    scene = build_scene(task, c, with_robot=True, for_rendering=cfg.video, contact_breaking_threshold_m=None,
+                        freeze_held=True)
     scene.checker.for_physics()
     robot, moving = scene.robot, scene.moving
     pb.setGravity(0, 0, -9.81, physicsClientId=c)
@@ -181,7 +216,9 @@ def _setup(task, traj: Trajectory, cfg: ExecConfig, c: int) -> _Rig:
     q0 = traj.q[0]
     robot.set_arm(q0)
     T_tool_obj = task.T_tool_object if cfg.T_grasp_error is None else task.T_tool_object @ np.array(cfg.T_grasp_error)
-    T_obj0 = robot.fk(q0) @ T_tool_obj
+    goal_on_reference = _touches_reference(scene, task.T_world_goal, cfg.start_contact_m)
+    T_obj0 = _start_pose(scene, cfg, robot.fk(q0) @ T_tool_obj, T_world_error)
+    T_tool_obj = inv_pose(robot.fk(q0)) @ T_obj0
     scene.set_object_pose(T_obj0)
     # the constraint's parent frame is relative to the tool link's centre of mass frame
     st = pb.getLinkState(robot.body, robot.tool_link, computeForwardKinematics=1, physicsClientId=c)
@@ -199,7 +236,8 @@ def _setup(task, traj: Trajectory, cfg: ExecConfig, c: int) -> _Rig:
     # force at each link's centre of mass
     comp = ([(j, pb.getDynamicsInfo(robot.body, j, physicsClientId=c)[0] * 9.81) for j in sorted(arm_links)]
             if robot.spec.counterbalance else [])
-    return _Rig(scene, cid, held, [(j, f) for j, f in comp if f > 0], arm_links, set(scene.env), T_obj0, T_tool_obj)
+    return _Rig(scene, cid, held, [(j, f) for j, f in comp if f > 0], arm_links, set(scene.env), T_obj0, T_tool_obj,
+                robot.model(), goal_on_reference)
 
 
 def _release(task, rig: _Rig) -> None:
@@ -247,6 +285,11 @@ class _Monitor:
     last_force: float = 0.0
     last_track: float = 0.0
     last_lag: float = 0.0  # distance (m) of the object from where the commanded arm would hold it
+    last_wrench: tuple = (np.zeros(3), np.zeros(3))  # the scene's contact force (N) on the object, moment (N m)
+    last_arm_force: float = 0.0  # summed normal force (N) of the arm's contacts with the scene
+    last_arm_pair: tuple = ("", "")  # (arm link, scene body) of the last of those contacts
+    arm_touching: bool = False  # the arm touches the scene at this step
+    max_lag: float = 0.0
 
     def _record(self, key: str, cp, depth: float, normal: bool) -> None:
         d = self.contacts.setdefault(key, {"steps": 0, "max_depth_m": 0.0, "max_normal_force_n": 0.0, "normal": None})
@@ -265,23 +308,34 @@ class _Monitor:
             self.last_track = float(np.abs(q_now - q_cmd).max())
             self.max_track = max(self.max_track, self.last_track)
         force = pen = 0.0
+        F, M, p_obj = np.zeros(3), np.zeros(3), None
         for cp in pb.getContactPoints(bodyA=scene.moving, physicsClientId=c):
             if cp[2] in self.rig.env:
                 depth = max(0.0, -cp[8])
                 self._record(f"{self.task.moving.name}-{scene.names.get(cp[2], cp[2])}", cp, depth, True)
                 pen, force = max(pen, depth), force + float(cp[9])
+                if p_obj is None:
+                    p_obj = np.array(pb.getBasePositionAndOrientation(scene.moving, physicsClientId=c)[0])
+                f = np.array(cp[7]) * float(cp[9])  # the normal on the scene body points at the object
+                F += f
+                M += np.cross(np.array(cp[5]) - p_obj, f)
         self.last_force = force
+        self.last_wrench = (F, M)
         self.last_lag = 0.0
         if force > 0.0 and tracking:
             T_cmd = robot.fk(q_cmd) @ self.rig.T_tool_obj
             self.last_lag = float(np.linalg.norm(_object_pose(self.rig)[:3, 3] - T_cmd[:3, 3]))
+            self.max_lag = max(self.max_lag, self.last_lag)
         key = str(phase)
         self.pen_by_phase[key] = max(self.pen_by_phase.get(key, 0.0), pen)
         self.force_by_phase[key] = max(self.force_by_phase.get(key, 0.0), force)
         arm_hit = False
+        self.last_arm_force, self.last_arm_pair, self.arm_touching = 0.0, ("", ""), False
         for cp in pb.getContactPoints(bodyA=robot.body, physicsClientId=c):
-            if cp[2] in self.rig.env and cp[3] in self.rig.arm_links:
-                arm_hit = True
+            if cp[2] in self.rig.env and cp[3] in self.rig.arm_links and cp[8] <= 0.0:  # touching, not near
+                arm_hit = self.arm_touching = True
+                self.last_arm_force += float(cp[9])
+                self.last_arm_pair = (robot.link_name.get(cp[3], str(cp[3])), scene.names.get(cp[2], str(cp[2])))
                 depth = max(0.0, -cp[8])
                 self.max_arm_pen = max(self.max_arm_pen, depth)
                 self._record(f"{robot.name}/{robot.link_name.get(cp[3], cp[3])}-{scene.names.get(cp[2], cp[2])}", cp,
@@ -300,6 +354,10 @@ def _jam_reason(task, mon: "_Monitor", rig: _Rig, cfg: ExecConfig, jam_steps: in
         return ""
     T = _object_pose(rig)
     left_mm = 1000 * float(np.linalg.norm(T[:3, 3] - task.T_world_goal[:3, 3]))
+    if mon.arm_touching:
+        link, body = mon.last_arm_pair
+        return (f"the arm's {link} met the {body} {left_mm:.0f} mm before the goal, with {mon.last_arm_force:.0f} N "
+                f"of contact force, for {cfg.jam_time_s:.2f} s: the arm stopped")
     if mon.last_lag > cfg.jam_lag_m:
         return (f"the {task.moving.name} met the {task.reference.name} {left_mm:.0f} mm before the goal with "
                 f"{mon.last_force:.0f} N of contact force, held {1000 * mon.last_lag:.1f} mm back from where the "
@@ -362,6 +420,13 @@ def _pose_err(T: np.ndarray, T_goal: np.ndarray) -> tuple[float, float]:
             float(np.degrees(rotation_angle(T[:3, :3].T @ T_goal[:3, :3]))))
 
 
+def _displacement(body, T: np.ndarray, T_goal: np.ndarray) -> float:
+    """The farthest (m) any vertex of ``body``'s convex pieces is between poses ``T`` and ``T_goal``."""
+    P = np.concatenate([np.asarray(p, dtype=float) for p in body.pieces])
+    D = T[:3, :3] - T_goal[:3, :3]
+    return float(np.linalg.norm(P @ D.T + (T[:3, 3] - T_goal[:3, 3]), axis=1).max())
+
+
 def _verdict(task, cfg: ExecConfig, m: ExecutionMetrics) -> list[str]:
     """Every failed check, as one clause each (none: success)."""
     if m.jam:  # the arm stopped short: the jam's own numbers say where
@@ -370,9 +435,10 @@ def _verdict(task, cfg: ExecConfig, m: ExecutionMetrics) -> list[str]:
     if m.goal_error_mm > cfg.goal_tol_m * 1000 or m.goal_error_deg > cfg.goal_tol_deg:
         fails.append(f"object {m.goal_error_mm:.1f} mm / {m.goal_error_deg:.1f} deg from the goal "
                      f"(tolerance {cfg.goal_tol_m * 1000:.0f} mm / {cfg.goal_tol_deg:.0f} deg)")
-    if m.rest_error_mm is not None and (m.rest_error_mm > cfg.rest_tol_m * 1000 or m.rest_error_deg > cfg.rest_tol_deg):
-        fails.append(f"after release the object rests {m.rest_error_mm:.1f} mm / {m.rest_error_deg:.1f} deg from "
-                     f"the goal (tolerance {cfg.rest_tol_m * 1000:.0f} mm / {cfg.rest_tol_deg:.0f} deg)")
+    if m.rest_displacement_mm is not None and m.rest_displacement_mm > cfg.rest_tol_m * 1000:
+        fails.append(f"after release a point of the object rests {m.rest_displacement_mm:.1f} mm from where it was "
+                     f"put ({m.rest_error_mm:.1f} mm / {m.rest_error_deg:.1f} deg from the goal; tolerance "
+                     f"{cfg.rest_tol_m * 1000:.0f} mm)")
     if m.max_penetration_mm > cfg.max_penetration_m * 1000:
         fails.append(f"the object penetrated the scene {m.max_penetration_mm:.2f} mm (more than "
                      f"{cfg.max_penetration_m * 1000:.1f} mm)")
@@ -387,6 +453,7 @@ def _metrics(task, cfg: ExecConfig, rig: _Rig, mon: _Monitor, goal_err, T_end, t
              wall_s: float, released: bool) -> ExecutionMetrics:
     goal_err = _pose_err(T_end, task.T_world_goal) if goal_err is None else goal_err
     rest = _pose_err(T_end, task.T_world_goal) if released else None
+    disp = _displacement(task.moving, T_end, task.T_world_goal) if released else None
     tilt = task.tilt_limit_deg is not None
     return ExecutionMetrics(
         trajectory_s=round(t_traj, 3), simulated_s=round(n_steps * (1.0 / cfg.physics_hz), 3),
@@ -400,6 +467,7 @@ def _metrics(task, cfg: ExecConfig, rig: _Rig, mon: _Monitor, goal_err, T_end, t
         released=released, held_joints=len(rig.held),
         rest_error_mm=None if rest is None else round(rest[0] * 1000, 3),
         rest_error_deg=None if rest is None else round(rest[1], 3),
+        rest_displacement_mm=None if disp is None else round(disp * 1000, 3),
         max_tilt_deg=round(mon.max_tilt, 3) if tilt else None, tilt_limit_deg=task.tilt_limit_deg if tilt else None)
 
 
@@ -421,6 +489,7 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: _Recorder | No
     phase, goal_err, hold = Phase.MOVING, None, np.zeros(len(rig.scene.robot.arm_joints))
     every = max(1, int(round(cfg.physics_hz / cfg.fps)))
     jam, jam_steps, stop_at, q_stop = "", 0, None, None
+    adm = Admittance(cfg.compliance)
     t_wall = time.perf_counter()
     for k in range(n_steps):
         t = k * dt
@@ -434,17 +503,19 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: _Recorder | No
         else:
             q_cmd, qd_cmd = traj.q[-1], hold
             if phase is Phase.MOVING and t >= t_traj + cfg.settle_s:
-                goal_err = _pose_err(_object_pose(rig), task.T_world_goal)
+                goal_err = _pose_err(_object_pose(rig), _goal(task, rig, q_cmd))
                 if task.release_at_goal:
                     _release(task, rig)
                     phase = Phase.RELEASED
                 else:
                     phase = Phase.HOLDING
+        if not jam:
+            q_cmd = _comply(rig, adm, q_cmd, qd_cmd, mon.last_wrench, dt, update=t <= t_traj)
         _control_step(rig, cfg, q_cmd, qd_cmd)
         mon.step(phase, q_cmd, t <= t_traj and not jam)
         if phase is Phase.MOVING and not jam:
             held_back = mon.last_force > cfg.jam_contact_n and mon.last_lag > cfg.jam_lag_m
-            over = held_back or mon.last_track > cfg.jam_tracking_rad
+            over = held_back or mon.last_track > cfg.jam_tracking_rad or mon.arm_touching
             jam_steps = jam_steps + 1 if over else 0
             jam = _jam_reason(task, mon, rig, cfg, jam_steps)
             if jam:
@@ -456,9 +527,32 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: _Recorder | No
             rec.step(c, k, t, phase)
         if progress is not None and k % 60 == 0:
             progress(k + 1, n_steps)
+    if goal_err is None and not jam:  # a task that holds on: the settling ran to the end of the run
+        goal_err = _pose_err(_object_pose(rig), _goal(task, rig, q_cmd))
     m = _metrics(task, cfg, rig, mon, goal_err, _object_pose(rig), t_traj, n_steps, time.perf_counter() - t_wall,
                  phase is Phase.RELEASED)
-    return dataclasses.replace(m, jam=jam)
+    return dataclasses.replace(m, jam=jam, goal_on_reference=rig.goal_on_reference, max_lag_mm=round(mon.max_lag * 1000, 3),
+                               compliance_offset_mm=round(adm.max_offset_m * 1000, 3),
+                               compliance_offset_deg=round(float(np.degrees(adm.max_offset_rad)), 3))
+
+
+def _goal(task, rig: _Rig, q_cmd: np.ndarray) -> np.ndarray:
+    """Where the object must be when the settling ends. A goal on the reference body is where that body
+    really is (the executed world). A goal in free space is where the arm, at its commanded end, holds the
+    object by the grasp it closed: a grasp off its model (or a reference-body error carried in the grasp
+    of an object that started on it) moves the object there and is no failure of the task."""
+    return task.T_world_goal if rig.goal_on_reference else rig.model.fk(q_cmd) @ rig.T_tool_obj
+
+
+def _comply(rig: _Rig, adm: Admittance, q_cmd, qd_cmd, wrench, dt: float, update: bool) -> np.ndarray:
+    """The commanded arm configuration with the compliance's offset; ``update`` (while the trajectory runs)
+    first feeds the last contact wrench to the admittance."""
+    if not adm.cfg.enabled:
+        return q_cmd
+    J, _ = rig.model.jacobian(q_cmd, rig.T_tool_obj[:3, 3])
+    if update:
+        adm.update(wrench[0], wrench[1], J[:3] @ qd_cmd, dt)
+    return q_cmd + adm.joint_offset(J) if adm.active else q_cmd
 
 
 def _arm_positions(rig: _Rig) -> np.ndarray:
@@ -473,12 +567,15 @@ def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Pat
     ``progress(step, n_steps)`` is called every 60 physics steps. With ``cfg.T_refbody_error`` the
     reference body stands off its modelled pose, and the goal and rest errors are measured against where
     the goal is in that world."""
+    T_world_error = np.eye(4)
     if cfg.T_refbody_error is not None:  # the world differs from the planning model
-        task = dataclasses.replace(task, T_world_refbody=task.T_world_refbody @ np.array(cfg.T_refbody_error))
+        T_wr = task.T_world_refbody @ np.array(cfg.T_refbody_error)
+        T_world_error = T_wr @ inv_pose(task.T_world_refbody)
+        task = dataclasses.replace(task, T_world_refbody=T_wr)
     c = pb.connect(pb.DIRECT)
     rec = None
     try:
-        rig = _setup(task, traj, cfg, c)
+        rig = _setup(task, traj, cfg, c, T_world_error)
         if cfg.video:
             rec = _Recorder(task, cfg, _n_steps(task, traj, cfg), out_dir, ghost_world)
         track: list = []

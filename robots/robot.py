@@ -7,8 +7,10 @@ collision checking, physics and pictures only.
 from __future__ import annotations
 
 import hashlib
+import json
 import logging
 import re
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,14 +18,14 @@ import numpy as np
 
 from pipeline.bullet import pb
 from mocap_io.atomic import atomic_write_text
-from mocap_io.transforms import inv_pose, pose_from_pq, pq_from_pose
+from mocap_io.transforms import axis_angle_matrix, inv_pose, make_pose, matrix_to_rpy, pose_from_pq, pq_from_pose, rpy_to_matrix
 from pipeline._quiet import c_stdout_silenced
 from pipeline.errors import IKError
 from pipeline.paths import user_cache_dir
 from .kinematics import ArmKinematics, IKConfig, IKResult
 from .robot_file import GripperMode, RobotSpec
 
-__all__ = ["Robot", "ArmModel", "ArmLimits", "DEFAULT_ACCEL_RAD_S2", "render_urdf"]
+__all__ = ["Robot", "ArmModel", "ArmLimits", "DEFAULT_ACCEL_RAD_S2", "render_urdf", "frozen_urdf"]
 
 log = logging.getLogger(__name__)
 
@@ -85,6 +87,46 @@ def render_urdf(urdf: Path) -> Path:
     return out
 
 
+def _freeze_joint(joint: ET.Element, value: float) -> None:
+    """Make a movable URDF joint fixed at ``value`` (rad or m): its motion is folded into its origin."""
+    o = joint.find("origin")
+    if o is None:
+        o = ET.SubElement(joint, "origin")
+    xyz = np.array([float(v) for v in o.get("xyz", "0 0 0").split()])
+    rpy = np.array([float(v) for v in o.get("rpy", "0 0 0").split()])
+    ax = joint.find("axis")
+    axis = np.array([float(v) for v in (ax.get("xyz", "1 0 0") if ax is not None else "1 0 0").split()])
+    T = make_pose(rpy_to_matrix(rpy), xyz)
+    if joint.get("type") == "prismatic":
+        T = T @ make_pose(None, axis / np.linalg.norm(axis) * value)
+    else:
+        T = T @ make_pose(axis_angle_matrix(axis, value), None)
+    o.set("xyz", " ".join(f"{v:.12g}" for v in T[:3, 3]))
+    o.set("rpy", " ".join(f"{v:.12g}" for v in matrix_to_rpy(T[:3, :3])))
+    joint.set("type", "fixed")
+    for tag in ("axis", "limit", "mimic", "dynamics", "safety_controller", "calibration"):
+        for e in joint.findall(tag):
+            joint.remove(e)
+
+
+def frozen_urdf(urdf: Path, movable: set[str], values: dict[str, float]) -> Path:
+    """``urdf`` with every movable joint outside ``movable`` made fixed at its value in ``values`` (0 when
+    absent). Physics with a held joint as a stiff motor still integrates it: the PR2's 30 joints cost
+    3.4x the physics time of its 7 arm joints and 6 gripper joints alone. Made once per input, in the user
+    cache."""
+    text = Path(urdf).read_text()
+    key = json.dumps([text, sorted(movable), sorted((k, round(float(v), 9)) for k, v in values.items())])
+    out = user_cache_dir("frozen_urdf") / f"{Path(urdf).stem}_{hashlib.sha256(key.encode()).hexdigest()[:16]}.urdf"
+    if out.exists():
+        return out
+    root = ET.fromstring(text)
+    for j in root.iter("joint"):
+        if j.get("type") in ("revolute", "continuous", "prismatic") and j.get("name") not in movable:
+            _freeze_joint(j, float(values.get(j.get("name"), 0.0)))
+    atomic_write_text(out, ET.tostring(root, encoding="unicode"))
+    return out
+
+
 class Robot:
     """A robot file's robot loaded into an explicit PyBullet client. Use :meth:`load`.
 
@@ -121,16 +163,22 @@ class Robot:
     # ------------------------------------------------------------------ loading
     @classmethod
     def load(cls, client: int, spec: RobotSpec, T_world_base: np.ndarray | None = None, fixed: dict | None = None,
-             self_collision: bool = True, for_rendering: bool = False, urdf: Path | None = None) -> "Robot":
+             self_collision: bool = True, for_rendering: bool = False, urdf: Path | None = None,
+             freeze_held: bool = False) -> "Robot":
         """Load the robot with a fixed base at ``T_world_base``, the held joints at the robot file's values
         overridden by ``fixed`` (a task's, e.g. the PR2's torso height), the arm at its rest configuration.
         ``for_rendering`` uses meshes with repaired normals; ``urdf`` replaces the robot file's URDF (the
-        collision URDF of :mod:`robots.collision`)."""
+        collision URDF of :mod:`robots.collision`). ``freeze_held`` makes every joint but the arm's and the
+        gripper's fixed at its held value (physics: :func:`frozen_urdf`)."""
         T = np.eye(4) if T_world_base is None else np.asarray(T_world_base, dtype=float)
         T = T @ inv_pose(spec.T_urdfroot_root)  # the base pose places [arm] root; PyBullet takes the URDF's root
         p, q = pq_from_pose(T)
         flags = pb.URDF_USE_SELF_COLLISION if self_collision else 0
         f = Path(urdf or spec.urdf)
+        if freeze_held:
+            values = dict(spec.fixed)
+            values.update(fixed or {})
+            f = frozen_urdf(f, set(spec.arm_joints) | set(spec.gripper.joints if spec.gripper else ()), values)
         if for_rendering:
             f = render_urdf(f)
         with c_stdout_silenced():

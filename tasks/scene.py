@@ -128,7 +128,8 @@ def pedestal(client: int, T_world_base: np.ndarray) -> int | None:
 
 def build_scene(task: Task, client: int, with_robot: bool = False, attach: bool = True,
                 penetration_tol_m: float = 1e-4, for_rendering: bool = False,
-                contact_breaking_threshold_m: float | None = CHECKING_BREAKING_THRESHOLD_M) -> Scene:
+                contact_breaking_threshold_m: float | None = CHECKING_BREAKING_THRESHOLD_M,
+                freeze_held: bool = False) -> Scene:
     """Create floor, reference body (hub or shelf), obstacles and the moving object at its start pose.
 
     ``contact_breaking_threshold_m``: Bullet keeps a pair's contact points from one collision query to the
@@ -139,7 +140,8 @@ def build_scene(task: Task, client: int, with_robot: bool = False, attach: bool 
 
     With ``with_robot`` the task's robot is loaded at its base pose with its held joints, the gripper opened to
     the grasp width, and ``scene.checker`` is an arm collision checker with the object attached by the
-    task's grasp (``attach``) or without object.
+    task's grasp (``attach``) or without object. ``freeze_held`` (physics) loads the robot with every joint
+    but the arm's and the gripper's fixed at its held value.
     """
     if contact_breaking_threshold_m is not None:
         pb.setPhysicsEngineParameter(contactBreakingThreshold=contact_breaking_threshold_m, physicsClientId=client)
@@ -163,7 +165,8 @@ def build_scene(task: Task, client: int, with_robot: bool = False, attach: bool 
         if ped is not None:
             obst.append(ped)
             names[ped] = "pedestal"
-        robot = Robot.load(client, spec, task.T_world_base, task.robot.joints, for_rendering=for_rendering)
+        robot = Robot.load(client, spec, task.T_world_base, task.robot.joints, for_rendering=for_rendering,
+                           freeze_held=freeze_held)
         robot.set_gripper(task.gripper_opening_m)
         scene.robot = robot
         scene.checker = PyBulletArmChecker(robot, scene.env, moving if attach else None,

@@ -93,7 +93,7 @@ def hold_at_goal(task, duration_s=0.3) -> Trajectory:
 
 def test_released_nut_stays_on_its_stud():
     """Insert-nut's last moment: the arm holds the nut seated on the stud, opens and lets go; under gravity
-    the nut must stay within 5 mm / 3 deg of the goal."""
+    no point of the nut may end more than 5 mm from where it was put."""
     from pipeline.execution import ExecConfig, execute
     from tasks import get_task
 
@@ -101,7 +101,7 @@ def test_released_nut_stays_on_its_stud():
     rep = execute(task, hold_at_goal(task), ExecConfig(video=False, settle_s=0.2, release_settle_s=1.0))
     m = rep.metrics
     assert m.released and m.rest_error_mm is not None
-    assert m.rest_error_mm < 5.0 and m.rest_error_deg < 3.0, m
+    assert m.rest_error_mm < 5.0 and m.rest_error_mm <= m.rest_displacement_mm < 5.0, m
     assert rep.success, rep.reason
 
 
@@ -186,3 +186,31 @@ def test_a_run_that_penetrates_more_than_0_3_mm_is_never_a_success():
     assert _verdict(task, ExecConfig(), ExecutionMetrics(**ok)) == []
     why = _verdict(task, ExecConfig(), ExecutionMetrics(**{**ok, "max_penetration_mm": 0.31}))
     assert why == ["the object penetrated the scene 0.31 mm (more than 0.3 mm)"]
+
+
+@pytest.fixture(scope="module")
+def insert_nut_trajectory():
+    from pathlib import Path
+
+    from pipeline.benchmarks.planning import learned_in, planned_trajectory
+    from tasks import get_task
+
+    task = get_task("insert_nut")
+    root = Path(__file__).resolve().parents[2]
+    return task, planned_trajectory(task, learned_in(task, root / "results" / "learned"), seed=0)
+
+
+def test_compliance_takes_up_a_model_error_that_a_stiff_arm_cannot(insert_nut_trajectory):
+    """The hub 1 mm off its model, sideways to the stud (more than the nut's 0.95 mm clearance): the stiff
+    arm fails, the compliant one puts the nut on the stud, with the goal measured where the hub really is."""
+    from pipeline.compliance import ComplianceConfig
+    from pipeline.execution import ExecConfig, execute
+
+    task, traj = insert_nut_trajectory
+    E = tuple(map(tuple, np.array([[1, 0, 0, 0.0], [0, 1, 0, 0.001], [0, 0, 1, 0], [0, 0, 0, 1.0]])))
+    stiff = execute(task, traj, ExecConfig(video=False, T_refbody_error=E, compliance=ComplianceConfig(enabled=False)))
+    soft = execute(task, traj, ExecConfig(video=False, T_refbody_error=E))
+    assert not stiff.success
+    assert soft.success, soft.reason
+    m = soft.metrics
+    assert m.compliance_offset_mm > 0.1 and m.max_penetration_mm <= 0.3 and m.goal_error_mm < 2.0

@@ -261,3 +261,23 @@ def test_physics_does_not_push_apart_hulls_that_only_overlap_falsely(pr2):
     assert elbow_contacts() and not chk.in_collision(bent)
     chk.for_physics()
     assert not elbow_contacts()
+
+
+def test_a_frozen_robot_has_only_arm_and_gripper_joints_and_the_same_link_poses(client):
+    """Physics loads the robot with its held joints fixed at their values: every link must be where the
+    movable robot puts it, with the held joints (the torso, a turned head) at those values."""
+    spec = get_robot("pr2")
+    held = {"torso_lift_joint": 0.21, "head_pan_joint": 0.7, "head_tilt_joint": -0.3}
+    movable = Robot.load(client, spec, T_BASE, held)
+    frozen = Robot.load(client, spec, T_BASE, held, freeze_held=True)
+    keep = set(spec.arm_joints) | set(spec.gripper.joints)
+    kinds = [pb.getJointInfo(frozen.body, j, physicsClientId=client) for j in
+             range(pb.getNumJoints(frozen.body, physicsClientId=client))]
+    assert {k[1].decode() for k in kinds if k[2] != pb.JOINT_FIXED} == keep
+    q = np.array([-0.4, 0.3, -1.2, -1.1, 0.8, -0.9, 2.0])
+    movable.set_arm(q)
+    frozen.set_arm(q)
+    for name in ("r_gripper_palm_link", "head_tilt_link", "l_forearm_link", "torso_lift_link"):
+        j = movable.link_index[name]
+        assert np.allclose(movable.link_pose(j), frozen.link_pose(j), atol=1e-6), name
+    assert np.allclose(frozen.fk(q), movable.fk(q))
