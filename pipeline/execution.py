@@ -21,18 +21,15 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from pipeline.bullet import pb
-from mocap_io.atomic import atomic_write_bytes
 from mocap_io.transforms import inv_pose, pose_from_pq, pq_from_pose, rotation_angle
 from tasks import build_scene
-from tasks.render import project, render
 from .compliance import Admittance, ComplianceConfig
 from .errors import ExecutionError
 from .retiming import Trajectory
-from .video import VideoWriter, compose_frame, montage
+from .execution_video import ExecutionRecorder
 
 __all__ = ["ExecConfig", "Phase", "ExecutionMetrics", "ExecutionReport", "execute"]
 
@@ -367,54 +364,6 @@ def _jam_reason(task, mon: "_Monitor", rig: _Rig, cfg: ExecConfig, jam_steps: in
             f"{cfg.jam_tracking_rad:.3f} rad for {cfg.jam_time_s:.2f} s): the arm stopped")
 
 
-class _Recorder:
-    """The video (every ``frame_every`` steps) and the keyframes (at ``n_keyframes`` steps spread over
-    the run), with the demonstrated path drawn as a ghost line."""
-
-    def __init__(self, task, cfg: ExecConfig, n_steps: int, out_dir: Path | None, ghost_world):
-        self.task, self.cfg = task, cfg
-        self.frame_every = max(1, int(round(cfg.physics_hz / cfg.fps)))
-        self.key_steps = set(np.linspace(0, n_steps - 1, cfg.n_keyframes).round().astype(int).tolist())
-        self.keyframes: list = []
-        self.out_dir = out_dir
-        self.writer = None
-        if out_dir is not None:
-            self.writer = VideoWriter(Path(out_dir) / "execution.mp4", cfg.physics_hz / self.frame_every, cfg.size_wh,
-                                      codec=cfg.video_codec)
-        self.ghost_px = None
-        if ghost_world is not None:
-            px, ok = project(np.asarray(ghost_world), task.camera, *cfg.size_wh)
-            self.ghost_px = px[ok]
-
-    def step(self, c: int, k: int, t: float, phase: Phase) -> None:
-        video_frame = k % self.frame_every == 0
-        if not (video_frame or k in self.key_steps):
-            return
-        main = render(c, self.task.camera, *self.cfg.size_wh)
-        inset = render(c, self.task.close_camera, *self.cfg.inset_wh)
-        frame = compose_frame(main, inset, [f"{self.task.name}  t = {t:5.2f} s", str(phase)], self.ghost_px)
-        if self.writer is not None and video_frame:
-            self.writer.write(frame)
-        if k in self.key_steps:
-            self.keyframes.append(frame)
-
-    def finish(self) -> tuple[Path | None, Path | None]:
-        """(video, keyframe montage) files, or None for what was not written."""
-        if self.writer is None:
-            return None, None
-        video, self.writer = self.writer.close(), None
-        keys = None
-        if self.keyframes:
-            ok, buf = cv2.imencode(".png", cv2.cvtColor(montage(self.keyframes, 3), cv2.COLOR_RGB2BGR))
-            if ok:
-                keys = atomic_write_bytes(Path(self.out_dir) / "keyframes.png", buf.tobytes())
-        return video, keys
-
-    def abort(self) -> None:
-        if self.writer is not None:
-            self.writer.abort()
-
-
 def _pose_err(T: np.ndarray, T_goal: np.ndarray) -> tuple[float, float]:
     return (float(np.linalg.norm(T[:3, 3] - T_goal[:3, 3])),
             float(np.degrees(rotation_angle(T[:3, :3].T @ T_goal[:3, :3]))))
@@ -477,11 +426,11 @@ def _n_steps(task, traj: Trajectory, cfg: ExecConfig) -> int:
     return int(np.ceil(t_total * cfg.physics_hz))
 
 
-def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: _Recorder | None, progress, track: list):
+def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: ExecutionRecorder | None, progress,
+         track: list):
     """The control loop: the trajectory, then ``settle_s`` holding at its end, then (tasks that let go)
     the release and ``release_settle_s`` standing by. The goal error is measured when the settling ends.
     ``track`` receives (time, T_world_object) at the video's frame rate. Returns the metrics."""
-    c = rig.scene.robot.client
     dt = 1.0 / cfg.physics_hz
     t_traj = traj.duration_s
     n_steps = _n_steps(task, traj, cfg)
@@ -524,7 +473,7 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: _Recorder | No
         if k % every == 0:
             track.append((t, _object_pose(rig)))
         if rec is not None:
-            rec.step(c, k, t, phase)
+            rec.step(rig.scene, k, t, phase)
         if progress is not None and k % 60 == 0:
             progress(k + 1, n_steps)
     if goal_err is None and not jam:  # a task that holds on: the settling ran to the end of the run
@@ -561,10 +510,11 @@ def _arm_positions(rig: _Rig) -> np.ndarray:
 
 
 def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Path | None = None,
-            ghost_world: np.ndarray | None = None, progress=None) -> ExecutionReport:
+            ghost_world: np.ndarray | None = None, progress=None, render_progress=None) -> ExecutionReport:
     """Execute ``traj`` for ``task`` in a new DIRECT physics client; video and keyframes into ``out_dir``
     when ``cfg.video``. ``ghost_world`` (n, 3): the demonstrated object path, drawn in the video.
-    ``progress(step, n_steps)`` is called every 60 physics steps. With ``cfg.T_refbody_error`` the
+    ``progress(step, n_steps)`` is called every 60 physics steps, ``render_progress(frame, n_frames)`` while
+    the video's frames are rendered (after the physics, :mod:`pipeline.execution_video`). With ``cfg.T_refbody_error`` the
     reference body stands off its modelled pose, and the goal and rest errors are measured against where
     the goal is in that world."""
     T_world_error = np.eye(4)
@@ -576,13 +526,13 @@ def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Pat
     rec = None
     try:
         rig = _setup(task, traj, cfg, c, T_world_error)
-        if cfg.video:
-            rec = _Recorder(task, cfg, _n_steps(task, traj, cfg), out_dir, ghost_world)
+        if cfg.video and out_dir is not None:
+            rec = ExecutionRecorder(task, cfg, _n_steps(task, traj, cfg), out_dir, ghost_world)
         track: list = []
         m = _run(task, traj, cfg, rig, rec, progress, track)
-        n_frames = 0 if rec is None or rec.writer is None else rec.writer.n_frames
-        codec = None if rec is None or rec.writer is None else rec.writer.codec
-        video, keys = (None, None) if rec is None else rec.finish()
+        video, keys = (None, None) if rec is None else rec.finish(rig.scene, render_progress)
+        n_frames = 0 if rec is None else rec.n_frames
+        codec = None if rec is None else rec.codec
         fails = _verdict(task, cfg, m)
         return ExecutionReport(not fails, "; ".join(fails), m, video, keys, n_frames, codec,
                                np.array([t for t, _ in track]), np.array([T for _, T in track]))
@@ -590,5 +540,5 @@ def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Pat
         raise ExecutionError(f"{task.name}: PyBullet failed during execution: {e}") from e
     finally:
         if rec is not None:
-            rec.abort()
+            rec.close()
         pb.disconnect(c)

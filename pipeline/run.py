@@ -211,7 +211,8 @@ def _execute(task, learned, traj: Trajectory, planned_T, cfg: RunConfig, out: Pa
              say, bar):
     ghost = np.einsum("ij,njk->nik", task.T_world_ref, learned.T_ref_obj)[:, :3, 3]
     ex = execute(task, traj, ExecConfig(video=cfg.video, T_refbody_error=cfg.refbody_error()), out, ghost_world=ghost,
-                 progress=(lambda d, n: bar("execute", d, n)) if bar else None)
+                 progress=(lambda d, n: bar("execute", d, n)) if bar else None,
+                 render_progress=(lambda d, n: bar("render", d, n)) if bar else None)
     rep.execution = ExecutionSummary(ex.success, ex.reason, ex.metrics, ex.n_frames, ex.video_codec)
     if ex.video:
         rep.artefacts["video"] = str(ex.video)

@@ -84,7 +84,7 @@ class _Progress:
     def update(self, stage: str, done: int, total: int) -> None:
         if self.stage != stage:
             self.close()
-            unit = "pose" if stage == "learn" else "step"
+            unit = {"learn": "pose", "render": "frame"}.get(stage, "step")
             self.bar, self.stage = tqdm(total=total, desc=f"      {stage}", unit=unit, leave=False,
                                         dynamic_ncols=True), stage
         self.bar.update(done - self.bar.n)

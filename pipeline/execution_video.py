@@ -1,0 +1,170 @@
+"""The execution's video and keyframes, rendered in two processes.
+
+While the physics runs, each step the video needs (one every ``physics_hz / fps`` steps) and each keyframe
+step is recorded as a snapshot: the robot's movable joints and the object's pose, a few hundred bytes.
+Rendering (PyBullet's CPU ``ER_TINY_RENDERER``, ~0.1 s for a 640x480 frame and its inset) is the larger
+cost, so it does not run inside the physics loop: a helper process, started when the run starts, builds the
+same scene while the physics runs; at the end it renders the second half of the snapshots while this
+process renders the first. The frames are then written in order. Without a helper (it failed to start),
+this process renders every frame.
+"""
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from mocap_io.atomic import atomic_write_bytes
+from mocap_io.transforms import pose_from_pq, pq_from_pose
+from pipeline.bullet import pb
+from tasks import build_scene
+from tasks.render import project, render
+from .video import VideoWriter, compose_frame, montage
+
+__all__ = ["Snapshot", "ExecutionRecorder", "render_snapshots"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The state a frame shows: the time, the phase's name, the robot's movable joints (arm, then gripper)
+    and ``T_world_object``; whether it is a video frame and whether a keyframe."""
+
+    t: float
+    phase: str
+    joints: np.ndarray
+    T_world_object: np.ndarray
+    video: bool
+    key: bool
+
+
+def render_snapshots(scene, task, snaps: list[Snapshot], size_wh: tuple, inset_wh: tuple,
+                     ghost_px: np.ndarray | None, on_frame=None) -> list[np.ndarray]:
+    """The composed frames (main view, close-up inset, ghost line, caption) of ``snaps`` in ``scene``;
+    ``on_frame(n_done)`` after each."""
+    robot, c = scene.robot, scene.robot.client
+    idx = list(robot.arm_joints) + list(robot.gripper_joints)
+    out = []
+    for s in snaps:
+        pb.resetJointStatesMultiDof(robot.body, idx, [[float(v)] for v in s.joints], physicsClientId=c)
+        p, q = pq_from_pose(s.T_world_object)
+        pb.resetBasePositionAndOrientation(scene.moving, p.tolist(), q.tolist(), physicsClientId=c)
+        main = render(c, task.camera, *size_wh)
+        inset = render(c, task.close_camera, *inset_wh)
+        out.append(compose_frame(main, inset, [f"{task.name}  t = {s.t:5.2f} s", s.phase], ghost_px))
+        if on_frame is not None:
+            on_frame(len(out))
+    return out
+
+
+_HELPER: dict = {}
+
+
+def _helper_init(task) -> None:
+    c = pb.connect(pb.DIRECT)
+    _HELPER["scene"] = build_scene(task, c, with_robot=True, for_rendering=True, contact_breaking_threshold_m=None,
+                                   freeze_held=True)
+    _HELPER["task"] = task
+
+
+def _helper_ready() -> bool:
+    return "scene" in _HELPER
+
+
+def _helper_render(snaps, size_wh, inset_wh, ghost_px) -> list[np.ndarray]:
+    return render_snapshots(_HELPER["scene"], _HELPER["task"], snaps, size_wh, inset_wh, ghost_px)
+
+
+class ExecutionRecorder:
+    """Snapshots every ``frame_every`` physics steps and at ``n_keyframes`` steps spread over the run;
+    :meth:`finish` renders them (this process and a helper) into ``out_dir/execution.mp4`` and
+    ``out_dir/keyframes.png``, with the demonstrated path ``ghost_world`` (n, 3) drawn as a ghost line."""
+
+    def __init__(self, task, cfg, n_steps: int, out_dir: Path, ghost_world, helper: bool = True):
+        self.task, self.cfg, self.out_dir = task, cfg, Path(out_dir)
+        self.frame_every = max(1, int(round(cfg.physics_hz / cfg.fps)))
+        self.key_steps = set(np.linspace(0, n_steps - 1, cfg.n_keyframes).round().astype(int).tolist())
+        self.snaps: list[Snapshot] = []
+        self.n_frames = 0
+        self.codec = None
+        self.ghost_px = None
+        if ghost_world is not None:
+            px, ok = project(np.asarray(ghost_world), task.camera, *cfg.size_wh)
+            self.ghost_px = px[ok]
+        self.pool = None
+        if helper:
+            try:
+                self.pool = ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"), initializer=_helper_init,
+                                                initargs=(task,))
+                self._ready = self.pool.submit(_helper_ready)  # starts the helper now, while the physics runs
+            except OSError as e:  # no process to spare: render here
+                log.info("no helper process for rendering (%s): rendering in this process", e)
+                self.pool = None
+
+    def step(self, scene, k: int, t: float, phase) -> None:
+        video, key = k % self.frame_every == 0, k in self.key_steps
+        if not (video or key):
+            return
+        robot, c = scene.robot, scene.robot.client
+        idx = list(robot.arm_joints) + list(robot.gripper_joints)
+        q = np.array([s[0] for s in pb.getJointStates(robot.body, idx, physicsClientId=c)])
+        p, o = pb.getBasePositionAndOrientation(scene.moving, physicsClientId=c)
+        self.snaps.append(Snapshot(t, str(phase), q, pose_from_pq(p, o), video, key))
+
+    def _render(self, scene, progress) -> list[np.ndarray]:
+        size, inset = self.cfg.size_wh, self.cfg.inset_wh
+        snaps, n = self.snaps, len(self.snaps)
+        if self.pool is None:
+            return render_snapshots(scene, self.task, snaps, size, inset, self.ghost_px,
+                                    None if progress is None else (lambda k: progress(k, n)))
+        half = n // 2
+        fut = self.pool.submit(_helper_render, snaps[half:], size, inset, self.ghost_px)
+        # the helper renders as many at the same pace: count both
+        first = render_snapshots(scene, self.task, snaps[:half], size, inset, self.ghost_px,
+                                 None if progress is None else (lambda k: progress(min(n, 2 * k), n)))
+        try:
+            second = fut.result()
+        except Exception as e:  # the helper died: render its half here
+            log.warning("the rendering helper failed (%s): rendering its frames in this process", e)
+            second = render_snapshots(scene, self.task, snaps[half:], size, inset, self.ghost_px)
+        if progress is not None:
+            progress(n, n)
+        return first + second
+
+    def finish(self, scene, progress=None) -> tuple[Path | None, Path | None]:
+        """Render, write the video and the keyframe montage; returns (video, keyframes) paths.
+        ``progress(done, total)`` counts the frames rendered."""
+        try:
+            frames = self._render(scene, progress)
+        finally:
+            self.close()
+        writer = VideoWriter(self.out_dir / "execution.mp4", self.cfg.physics_hz / self.frame_every, self.cfg.size_wh,
+                             codec=self.cfg.video_codec)
+        try:
+            for s, f in zip(self.snaps, frames):
+                if s.video:
+                    writer.write(f)
+        except BaseException:
+            writer.abort()
+            raise
+        self.n_frames, self.codec = writer.n_frames, writer.codec
+        video = writer.close()
+        keys = None
+        keyframes = [f for s, f in zip(self.snaps, frames) if s.key]
+        if keyframes:
+            ok, buf = cv2.imencode(".png", cv2.cvtColor(montage(keyframes, 3), cv2.COLOR_RGB2BGR))
+            if ok:
+                keys = atomic_write_bytes(self.out_dir / "keyframes.png", buf.tobytes())
+        return video, keys
+
+    def close(self) -> None:
+        """Stop the helper (also on an error in the run)."""
+        if self.pool is not None:
+            self.pool.shutdown(wait=False, cancel_futures=True)
+            self.pool = None

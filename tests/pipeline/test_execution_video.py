@@ -1,0 +1,56 @@
+"""The execution video rendered in two processes: the helper's frames are the frames this process would
+render, in order, and the video and keyframes are written."""
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+
+from pipeline.execution_video import ExecutionRecorder, Snapshot, render_snapshots
+from pipeline.video import read_video
+from tasks import build_scene, get_task
+
+
+@dataclass(frozen=True)
+class _Cfg:
+    physics_hz: float = 240.0
+    fps: float = 240.0  # every step is a video frame
+    size_wh: tuple = (160, 120)
+    inset_wh: tuple = (64, 48)
+    n_keyframes: int = 3
+    video_codec: str | None = None
+
+
+def _snaps(scene, n):
+    robot = scene.robot
+    q0 = robot.get_arm()
+    out = []
+    for k in range(n):
+        q = q0 + 0.15 * k  # the arm turns a little further in each frame
+        T = robot.fk(q) @ scene.task.T_tool_object
+        joints = np.r_[q, robot.gripper_values(scene.task.gripper_opening_m)]
+        out.append(Snapshot(k / 240.0, "moving", joints, T, True, False))
+    return out
+
+
+def test_the_helper_renders_the_frames_this_process_would(tmp_path):
+    task = get_task("remove_nut")
+    c = pb.connect(pb.DIRECT)
+    try:
+        scene = build_scene(task, c, with_robot=True, for_rendering=True, contact_breaking_threshold_m=None,
+                            freeze_held=True)
+        snaps = _snaps(scene, 6)
+        here = render_snapshots(scene, task, snaps, _Cfg.size_wh, _Cfg.inset_wh, None)
+        assert not np.array_equal(here[0], here[-1])  # the frames differ: the arm moved
+        rec = ExecutionRecorder(task, _Cfg(), 6, tmp_path, None, helper=True)
+        rec.snaps = [Snapshot(s.t, s.phase, s.joints, s.T_world_object, True, k in rec.key_steps)
+                     for k, s in enumerate(snaps)]
+        both = rec._render(scene, None)
+        rec.close()
+        assert len(both) == 6 and all(np.array_equal(a, b) for a, b in zip(here, both))
+        rec2 = ExecutionRecorder(task, _Cfg(), 6, tmp_path, None, helper=True)
+        rec2.snaps = rec.snaps
+        video, keys = rec2.finish(scene)
+    finally:
+        pb.disconnect(c)
+    assert rec2.n_frames == 6 and keys is not None and keys.is_file()
+    assert len(read_video(video)) == 6
