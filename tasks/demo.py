@@ -259,7 +259,7 @@ def _tremor_and_drift(t: np.ndarray, cfg: DemoConfig, rng: np.random.Generator):
 
 
 def _collision_episodes(task, path: np.ndarray, t: np.ndarray, engaged_spans, dp: np.ndarray, cfg: DemoConfig,
-                        rng: np.random.Generator):
+                        rng: np.random.Generator, clearance_m: float):
     """Slight-collision episodes in the last engaged span: the object pressed against the passage's wall
     for a moment (added to ``dp`` in place). Returns the episodes (for the truth file) and their frames."""
     n = len(path)
@@ -284,7 +284,7 @@ def _collision_episodes(task, path: np.ndarray, t: np.ndarray, engaged_spans, dp
                 ang = rng.uniform(0, 2 * np.pi)
                 direction = np.zeros(3)
                 direction[(axis + 1) % 3], direction[(axis + 2) % 3] = np.cos(ang), np.sin(ang)
-                amp = generator_clearance_m(task) + rng.uniform(*cfg.collision_depth_m)
+                amp = clearance_m + rng.uniform(*cfg.collision_depth_m)
             lo, hi = max(0, c - half), min(n, c + half + 1)
             dp[lo:hi] += (amp * win[lo - (c - half):hi - (c - half)])[:, None] * direction
             episodes.append({"time_s": float(t[c]), "offset_m": float(amp)})
@@ -367,10 +367,13 @@ def _pose_rows(T: np.ndarray) -> list:
     return [np.r_[pq_from_pose(X)[0], pq_from_pose(X)[1]].round(7).tolist() for X in T]
 
 
-def synthesize_demo(task_name: str, seed: int, cfg: DemoConfig = DemoConfig()) -> SyntheticDemo:
+def synthesize_demo(task_name: str, seed: int, cfg: DemoConfig = DemoConfig(), task: Task | None = None,
+                    clearance_m: float | None = None) -> SyntheticDemo:
     """Synthesise the demonstration of a paper task (``remove_nut``, ...) with ``seed``: the scripted path,
-    the hand's tremor, drift, slight collisions and sway, then the capture (lab frame, noise, gaps)."""
-    task = get_task(task_name)
+    the hand's tremor, drift, slight collisions and sway, then the capture (lab frame, noise, gaps).
+    ``task`` replaces the built-in task of that name (a variant of its geometry), ``clearance_m`` the
+    built-in object's clearance, against which the slight collisions press."""
+    task = get_task(task_name) if task is None else task
     if not task.is_paper_task:
         raise ValueError(f"{task_name} is a transfer task: it learns from {task.demo_task}'s demonstration")
     rng = np.random.default_rng(seed)
@@ -379,7 +382,8 @@ def synthesize_demo(task_name: str, seed: int, cfg: DemoConfig = DemoConfig()) -
     n = len(path)
     t = np.arange(n) * dt
     dp, dr = _tremor_and_drift(t, cfg, rng)
-    episodes, pushed = _collision_episodes(task, path, t, engaged_spans, dp, cfg, rng)
+    episodes, pushed = _collision_episodes(task, path, t, engaged_spans, dp, cfg, rng,
+                                           generator_clearance_m(task) if clearance_m is None else clearance_m)
     _wobble(task, path, t, dr, cfg, rng)
     rel = np.repeat(np.eye(4)[None], n, axis=0)
     for i in range(n):
