@@ -6,10 +6,10 @@ clearance is of the order of that error, an arm that follows its positions stiff
 wall. Here the arm gives way instead: the contact wrench on the held object (the sum of the scene's normal
 forces and their moments about the object's origin) drives an offset of the object's commanded pose,
 
-    d(offset)/dt = K (F - (F . d) d, tau),
+    d(offset)/dt = K (F - (F . d) d, tau - (tau . d) d),
 
-where ``d`` is the direction in which the commanded object moves, so the component of the force along the
-passage is ignored and the object keeps its progress. The offset is kept when the contact ends (the world's
+where ``d`` is the direction in which the commanded object moves, so the components of the force and of the
+moment along the passage are ignored: the object keeps its progress and does not spin about the passage. The offset is kept when the contact ends (the world's
 error does not go away), bounded in size and rate, and turned into joint offsets with the damped
 least-squares inverse of the Jacobian of the object's origin, ``dq = J^T (J J^T + lambda^2 I)^-1 offset``
 (Nakamura & Hanafusa 1986; Wampler 1986). This is the position-based admittance control of an industrial arm
@@ -71,11 +71,12 @@ class Admittance:
             self.direction = np.asarray(velocity_m_s, dtype=float) / speed
         if not c.enabled or float(np.linalg.norm(force_n)) < c.deadband_n:
             return
-        f = np.asarray(force_n, dtype=float)
-        if self.direction is not None:
+        f, m = np.asarray(force_n, dtype=float), np.asarray(moment_nm, dtype=float)
+        if self.direction is not None:  # progress along the passage, and no spin about it, are kept
             f = f - float(f @ self.direction) * self.direction
+            m = m - float(m @ self.direction) * self.direction
         dp = _clip_norm(c.admittance_m_per_n_s * f, c.max_rate_m_s) * dt_s
-        dr = _clip_norm(c.admittance_rad_per_nm_s * np.asarray(moment_nm, dtype=float), c.max_rate_rad_s) * dt_s
+        dr = _clip_norm(c.admittance_rad_per_nm_s * m, c.max_rate_rad_s) * dt_s
         self.offset[:3] = _clip_norm(self.offset[:3] + dp, c.max_offset_m)
         self.offset[3:] = _clip_norm(self.offset[3:] + dr, c.max_offset_rad)
         self.max_offset_m = max(self.max_offset_m, float(np.linalg.norm(self.offset[:3])))

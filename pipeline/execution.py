@@ -54,9 +54,10 @@ class ExecConfig:
     # success: the object within these of the goal when the settling ends, and at rest after a release
     goal_tol_m: float = 0.002
     goal_tol_deg: float = 2.0
-    # after a release no point of the object (the vertices of its convex pieces) may end farther than this
-    # from where it was put: a nut sagging onto its stud by its clearance and spinning a few degrees about
-    # it moves its corners by ~2 mm, a wheel turned 3 degrees on its hub moves its rim by 16 mm
+    # after a release no point of the object (the vertices of its convex pieces) may move farther than this
+    # from where it was let go (at the goal, within goal_tol): a nut sagging onto its stud by its clearance
+    # and spinning a few degrees about it moves its corners by ~2 mm, a wheel turned 3 degrees on its hub
+    # moves its rim by 16 mm
     rest_tol_m: float = 0.005
     max_penetration_m: float = 0.0003  # anywhere, in any phase: a deeper run is never a success
     # jam: while the arm moves, the object in contact with the scene (summed normal force over
@@ -69,6 +70,14 @@ class ExecConfig:
     jam_lag_m: float = 0.002
     jam_time_s: float = 0.05
     jam_tracking_rad: float = 0.05
+    # ... or at once, the object pressed deeper than this into the scene while the arm moves (successful runs
+    # of the fault benchmark stay within 0.15 mm; a run past max_penetration_m fails in any case)
+    jam_penetration_m: float = 0.0002
+    # while the object is pressed against the scene the trajectory's clock runs at 1 / (1 + F / this) of
+    # real time (F the summed contact force, N), at most max_slowdown times slower: the arm slows down in
+    # contact and the compliance has time to give way; the run ends by max_slowdown times its nominal length
+    contact_slowdown_n: float = 20.0
+    max_slowdown: float = 4.0
     # the execution world's model error: the reference body moved by this in its own frame (planning
     # keeps the nominal model, as with a real calibration error)
     T_refbody_error: tuple | None = None  # a 4x4 pose as nested tuples, or None
@@ -119,7 +128,7 @@ class ExecutionMetrics:
     held_joints: int
     rest_error_mm: float | None = None  # tasks that let go: where the object came to rest
     rest_error_deg: float | None = None
-    rest_displacement_mm: float | None = None  # the farthest any point of the object ended from the goal
+    rest_displacement_mm: float | None = None  # the farthest any point of the object moved after the release
     max_tilt_deg: float | None = None  # tasks with a tilt limit (the cup)
     tilt_limit_deg: float | None = None
     jam: str = ""  # why the arm was stopped, with the numbers ("" when it was not)
@@ -283,6 +292,8 @@ class _Monitor:
     last_track: float = 0.0
     last_lag: float = 0.0  # distance (m) of the object from where the commanded arm would hold it
     last_wrench: tuple = (np.zeros(3), np.zeros(3))  # the scene's contact force (N) on the object, moment (N m)
+    last_pen: float = 0.0  # the object's deepest penetration (m) at this step
+    last_pen_body: str = ""  # the scene body of that penetration
     last_arm_force: float = 0.0  # summed normal force (N) of the arm's contacts with the scene
     last_arm_pair: tuple = ("", "")  # (arm link, scene body) of the last of those contacts
     arm_touching: bool = False  # the arm touches the scene at this step
@@ -310,13 +321,15 @@ class _Monitor:
             if cp[2] in self.rig.env:
                 depth = max(0.0, -cp[8])
                 self._record(f"{self.task.moving.name}-{scene.names.get(cp[2], cp[2])}", cp, depth, True)
+                if depth > pen:
+                    self.last_pen_body = scene.names.get(cp[2], str(cp[2]))
                 pen, force = max(pen, depth), force + float(cp[9])
                 if p_obj is None:
                     p_obj = np.array(pb.getBasePositionAndOrientation(scene.moving, physicsClientId=c)[0])
                 f = np.array(cp[7]) * float(cp[9])  # the normal on the scene body points at the object
                 F += f
                 M += np.cross(np.array(cp[5]) - p_obj, f)
-        self.last_force = force
+        self.last_force, self.last_pen = force, pen
         self.last_wrench = (F, M)
         self.last_lag = 0.0
         if force > 0.0 and tracking:
@@ -343,6 +356,13 @@ class _Monitor:
             self.arm_contact_steps += arm_hit
         if self.task.tilt_limit_deg is not None:
             self.max_tilt = max(self.max_tilt, _tilt_deg(_object_pose(self.rig)))
+
+
+def _pressed_in(task, mon: "_Monitor", rig: _Rig, cfg: ExecConfig) -> str:
+    left_mm = 1000 * float(np.linalg.norm(_object_pose(rig)[:3, 3] - task.T_world_goal[:3, 3]))
+    return (f"the {task.moving.name} pressed {1000 * mon.last_pen:.2f} mm into the {mon.last_pen_body} "
+            f"{left_mm:.0f} mm before the goal with {mon.last_force:.0f} N of contact force (more than "
+            f"{1000 * cfg.jam_penetration_m:.1f} mm): the arm stopped")
 
 
 def _jam_reason(task, mon: "_Monitor", rig: _Rig, cfg: ExecConfig, jam_steps: int) -> str:
@@ -385,9 +405,9 @@ def _verdict(task, cfg: ExecConfig, m: ExecutionMetrics) -> list[str]:
         fails.append(f"object {m.goal_error_mm:.1f} mm / {m.goal_error_deg:.1f} deg from the goal "
                      f"(tolerance {cfg.goal_tol_m * 1000:.0f} mm / {cfg.goal_tol_deg:.0f} deg)")
     if m.rest_displacement_mm is not None and m.rest_displacement_mm > cfg.rest_tol_m * 1000:
-        fails.append(f"after release a point of the object rests {m.rest_displacement_mm:.1f} mm from where it was "
-                     f"put ({m.rest_error_mm:.1f} mm / {m.rest_error_deg:.1f} deg from the goal; tolerance "
-                     f"{cfg.rest_tol_m * 1000:.0f} mm)")
+        fails.append(f"after release a point of the object moved {m.rest_displacement_mm:.1f} mm from where it was "
+                     f"let go (tolerance {cfg.rest_tol_m * 1000:.0f} mm; it rests {m.rest_error_mm:.1f} mm / "
+                     f"{m.rest_error_deg:.1f} deg from the goal)")
     if m.max_penetration_mm > cfg.max_penetration_m * 1000:
         fails.append(f"the object penetrated the scene {m.max_penetration_mm:.2f} mm (more than "
                      f"{cfg.max_penetration_m * 1000:.1f} mm)")
@@ -398,11 +418,11 @@ def _verdict(task, cfg: ExecConfig, m: ExecutionMetrics) -> list[str]:
     return fails
 
 
-def _metrics(task, cfg: ExecConfig, rig: _Rig, mon: _Monitor, goal_err, T_end, t_traj: float, n_steps: int,
+def _metrics(task, cfg: ExecConfig, rig: _Rig, mon: _Monitor, goal_err, T_end, T_put, t_traj: float, n_steps: int,
              wall_s: float, released: bool) -> ExecutionMetrics:
     goal_err = _pose_err(T_end, task.T_world_goal) if goal_err is None else goal_err
     rest = _pose_err(T_end, task.T_world_goal) if released else None
-    disp = _displacement(task.moving, T_end, task.T_world_goal) if released else None
+    disp = _displacement(task.moving, T_end, T_put) if released else None
     tilt = task.tilt_limit_deg is not None
     return ExecutionMetrics(
         trajectory_s=round(t_traj, 3), simulated_s=round(n_steps * (1.0 / cfg.physics_hz), 3),
@@ -426,47 +446,64 @@ def _n_steps(task, traj: Trajectory, cfg: ExecConfig) -> int:
     return int(np.ceil(t_total * cfg.physics_hz))
 
 
+def _check_jam(task, cfg: ExecConfig, rig: _Rig, mon: "_Monitor", jam_steps: int) -> tuple[str, int]:
+    """(the jam's reason or "", the updated count of consecutive steps over a jam threshold)."""
+    held_back = mon.last_force > cfg.jam_contact_n and mon.last_lag > cfg.jam_lag_m
+    over = held_back or mon.last_track > cfg.jam_tracking_rad or mon.arm_touching
+    jam_steps = jam_steps + 1 if over else 0
+    jam = _jam_reason(task, mon, rig, cfg, jam_steps)
+    if not jam and mon.last_pen > cfg.jam_penetration_m:
+        jam = _pressed_in(task, mon, rig, cfg)
+    return jam, jam_steps
+
+
 def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: ExecutionRecorder | None, progress,
          track: list):
     """The control loop: the trajectory, then ``settle_s`` holding at its end, then (tasks that let go)
     the release and ``release_settle_s`` standing by. The goal error is measured when the settling ends.
+    The trajectory runs on its own clock ``tau``, which slows down while the object is pressed against the
+    scene (``ExecConfig.contact_slowdown_n``), so that the compliance has time to give way.
     ``track`` receives (time, T_world_object) at the video's frame rate. Returns the metrics."""
     dt = 1.0 / cfg.physics_hz
     t_traj = traj.duration_s
-    n_steps = _n_steps(task, traj, cfg)
+    n_est = _n_steps(task, traj, cfg)
     mon = _Monitor(task, rig, max_tilt=_tilt_deg(rig.T_obj0))
     phase, goal_err, hold = Phase.MOVING, None, np.zeros(len(rig.scene.robot.arm_joints))
     every = max(1, int(round(cfg.physics_hz / cfg.fps)))
-    jam, jam_steps, stop_at, q_stop = "", 0, None, None
-    adm = Admittance(cfg.compliance)
+    jam, jam_steps, stop_at, q_stop, t_end = "", 0, None, None, None
+    adm, T_put, tau = Admittance(cfg.compliance), None, 0.0
     t_wall = time.perf_counter()
-    for k in range(n_steps):
+    k = 0
+    for k in range(int(cfg.max_slowdown * n_est) + 1):
         t = k * dt
+        moving = not jam and tau <= t_traj
         if jam:  # stopped: hold where the arm is, for settle_s, then end
             q_cmd, qd_cmd = q_stop, hold
             if t >= stop_at:
-                n_steps = k
                 break
-        elif t <= t_traj:
-            q_cmd, qd_cmd = traj.at(t)
+        elif moving:
+            rate = max(1.0 / cfg.max_slowdown, 1.0 / (1.0 + mon.last_force / cfg.contact_slowdown_n))
+            q_cmd, qd_cmd = traj.at(tau)
+            qd_cmd = qd_cmd * rate
+            tau += dt * rate
         else:
+            t_end = t if t_end is None else t_end
             q_cmd, qd_cmd = traj.q[-1], hold
-            if phase is Phase.MOVING and t >= t_traj + cfg.settle_s:
-                goal_err = _pose_err(_object_pose(rig), _goal(task, rig, q_cmd))
-                if task.release_at_goal:
-                    _release(task, rig)
-                    phase = Phase.RELEASED
-                else:
-                    phase = Phase.HOLDING
+            if phase is Phase.MOVING and t >= t_end + cfg.settle_s:
+                goal_err = _pose_err(_object_pose(rig), _goal(task, rig, _comply(rig, adm, q_cmd, hold, None, dt, False)))
+                if not task.release_at_goal:
+                    break
+                T_put = _object_pose(rig)  # where it is let go
+                _release(task, rig)
+                phase = Phase.RELEASED
+            elif phase is Phase.RELEASED and t >= t_end + cfg.settle_s + cfg.release_settle_s:
+                break
         if not jam:
-            q_cmd = _comply(rig, adm, q_cmd, qd_cmd, mon.last_wrench, dt, update=t <= t_traj)
+            q_cmd = _comply(rig, adm, q_cmd, qd_cmd, mon.last_wrench, dt, update=moving)
         _control_step(rig, cfg, q_cmd, qd_cmd)
-        mon.step(phase, q_cmd, t <= t_traj and not jam)
+        mon.step(phase, q_cmd, moving)
         if phase is Phase.MOVING and not jam:
-            held_back = mon.last_force > cfg.jam_contact_n and mon.last_lag > cfg.jam_lag_m
-            over = held_back or mon.last_track > cfg.jam_tracking_rad or mon.arm_touching
-            jam_steps = jam_steps + 1 if over else 0
-            jam = _jam_reason(task, mon, rig, cfg, jam_steps)
+            jam, jam_steps = _check_jam(task, cfg, rig, mon, jam_steps)
             if jam:
                 log.warning("%s: %s", task.name, jam)
                 q_stop, stop_at = _arm_positions(rig), t + cfg.settle_s
@@ -475,10 +512,10 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: ExecutionRecor
         if rec is not None:
             rec.step(rig.scene, k, t, phase)
         if progress is not None and k % 60 == 0:
-            progress(k + 1, n_steps)
-    if goal_err is None and not jam:  # a task that holds on: the settling ran to the end of the run
+            progress(min(k + 1, n_est), n_est)
+    if goal_err is None and not jam:  # the run hit its step limit: judge where the object is
         goal_err = _pose_err(_object_pose(rig), _goal(task, rig, q_cmd))
-    m = _metrics(task, cfg, rig, mon, goal_err, _object_pose(rig), t_traj, n_steps, time.perf_counter() - t_wall,
+    m = _metrics(task, cfg, rig, mon, goal_err, _object_pose(rig), T_put, t_traj, k + 1, time.perf_counter() - t_wall,
                  phase is Phase.RELEASED)
     return dataclasses.replace(m, jam=jam, goal_on_reference=rig.goal_on_reference, max_lag_mm=round(mon.max_lag * 1000, 3),
                                compliance_offset_mm=round(adm.max_offset_m * 1000, 3),
@@ -527,7 +564,7 @@ def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Pat
     try:
         rig = _setup(task, traj, cfg, c, T_world_error)
         if cfg.video and out_dir is not None:
-            rec = ExecutionRecorder(task, cfg, _n_steps(task, traj, cfg), out_dir, ghost_world)
+            rec = ExecutionRecorder(task, cfg, out_dir, ghost_world)
         track: list = []
         m = _run(task, traj, cfg, rig, rec, progress, track)
         video, keys = (None, None) if rec is None else rec.finish(rig.scene, render_progress)

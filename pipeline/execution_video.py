@@ -1,7 +1,7 @@
 """The execution's video and keyframes, rendered in two processes.
 
-While the physics runs, each step the video needs (one every ``physics_hz / fps`` steps) and each keyframe
-step is recorded as a snapshot: the robot's movable joints and the object's pose, a few hundred bytes.
+While the physics runs, each step the video needs (one every ``physics_hz / fps`` steps) is recorded as a
+snapshot: the robot's movable joints and the object's pose, a few hundred bytes.
 Rendering (PyBullet's CPU ``ER_TINY_RENDERER``, ~0.1 s for a 640x480 frame and its inset) is the larger
 cost, so it does not run inside the physics loop: a helper process, started when the run starts, builds the
 same scene while the physics runs; at the end it renders the second half of the snapshots while this
@@ -34,14 +34,12 @@ log = logging.getLogger(__name__)
 @dataclass(frozen=True)
 class Snapshot:
     """The state a frame shows: the time, the phase's name, the robot's movable joints (arm, then gripper)
-    and ``T_world_object``; whether it is a video frame and whether a keyframe."""
+    and ``T_world_object``."""
 
     t: float
     phase: str
     joints: np.ndarray
     T_world_object: np.ndarray
-    video: bool
-    key: bool
 
 
 def render_snapshots(scene, task, snaps: list[Snapshot], size_wh: tuple, inset_wh: tuple,
@@ -82,14 +80,14 @@ def _helper_render(snaps, size_wh, inset_wh, ghost_px) -> list[np.ndarray]:
 
 
 class ExecutionRecorder:
-    """Snapshots every ``frame_every`` physics steps and at ``n_keyframes`` steps spread over the run;
-    :meth:`finish` renders them (this process and a helper) into ``out_dir/execution.mp4`` and
-    ``out_dir/keyframes.png``, with the demonstrated path ``ghost_world`` (n, 3) drawn as a ghost line."""
+    """Snapshots every ``frame_every`` physics steps; :meth:`finish` renders them (this process and a
+    helper) into ``out_dir/execution.mp4`` and, from ``n_keyframes`` frames spread over the run, first and
+    last included, ``out_dir/keyframes.png``, with the demonstrated path ``ghost_world`` (n, 3) drawn as a
+    ghost line."""
 
-    def __init__(self, task, cfg, n_steps: int, out_dir: Path, ghost_world, helper: bool = True):
+    def __init__(self, task, cfg, out_dir: Path, ghost_world, helper: bool = True):
         self.task, self.cfg, self.out_dir = task, cfg, Path(out_dir)
         self.frame_every = max(1, int(round(cfg.physics_hz / cfg.fps)))
-        self.key_steps = set(np.linspace(0, n_steps - 1, cfg.n_keyframes).round().astype(int).tolist())
         self.snaps: list[Snapshot] = []
         self.n_frames = 0
         self.codec = None
@@ -108,14 +106,13 @@ class ExecutionRecorder:
                 self.pool = None
 
     def step(self, scene, k: int, t: float, phase) -> None:
-        video, key = k % self.frame_every == 0, k in self.key_steps
-        if not (video or key):
+        if k % self.frame_every:
             return
         robot, c = scene.robot, scene.robot.client
         idx = list(robot.arm_joints) + list(robot.gripper_joints)
         q = np.array([s[0] for s in pb.getJointStates(robot.body, idx, physicsClientId=c)])
         p, o = pb.getBasePositionAndOrientation(scene.moving, physicsClientId=c)
-        self.snaps.append(Snapshot(t, str(phase), q, pose_from_pq(p, o), video, key))
+        self.snaps.append(Snapshot(t, str(phase), q, pose_from_pq(p, o)))
 
     def _render(self, scene, progress) -> list[np.ndarray]:
         size, inset = self.cfg.size_wh, self.cfg.inset_wh
@@ -147,16 +144,16 @@ class ExecutionRecorder:
         writer = VideoWriter(self.out_dir / "execution.mp4", self.cfg.physics_hz / self.frame_every, self.cfg.size_wh,
                              codec=self.cfg.video_codec)
         try:
-            for s, f in zip(self.snaps, frames):
-                if s.video:
-                    writer.write(f)
+            for f in frames:
+                writer.write(f)
         except BaseException:
             writer.abort()
             raise
         self.n_frames, self.codec = writer.n_frames, writer.codec
         video = writer.close()
         keys = None
-        keyframes = [f for s, f in zip(self.snaps, frames) if s.key]
+        keys_at = np.unique(np.linspace(0, len(frames) - 1, self.cfg.n_keyframes).round().astype(int)) if frames else []
+        keyframes = [frames[i] for i in keys_at]
         if keyframes:
             ok, buf = cv2.imencode(".png", cv2.cvtColor(montage(keyframes, 3), cv2.COLOR_RGB2BGR))
             if ok:

@@ -37,6 +37,7 @@ class CBiRRTConfig:
     bridge_sigma_rad: float = 0.25
     coarse_m: float = 0.02
     shortcut_iters: int = 20
+    shortcut_whole_first: bool = True  # the first shortcut trial joins the stage's two ends
     shortcut_min_gain: float = 0.02  # skip a shortcut trial whose best possible gain is at most this share
     task_space_in_tsr: bool = True  # bounded guiding stages grow in the object's pose space (task_space.py)
     demo_sample_prob: float = 0.5  # task-space targets near a demonstrated pose of the segment (task_space.py)

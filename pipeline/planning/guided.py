@@ -100,10 +100,13 @@ def shortcut(problem: PlanningProblem, edges: EdgeChecker, path: list, cons: tup
     path[j]; the detour is replaced when the extension reaches path[j] exactly and is shorter in joint
     space."""
     path = list(path)
-    for _ in range(cfg.shortcut_iters):
+    for it in range(cfg.shortcut_iters):
         if len(path) < 3 or time.perf_counter() > deadline:
             break
-        i, j = sorted(rng.choice(len(path), 2, replace=False).tolist())
+        if it == 0 and cfg.shortcut_whole_first:  # a free stage's whole detour often goes in one piece
+            i, j = 0, len(path) - 1
+        else:
+            i, j = sorted(rng.choice(len(path), 2, replace=False).tolist())
         if j - i < 2:
             continue
         # any replacement is at least as long as the straight joint-space line, so a detour within

@@ -57,3 +57,14 @@ def test_joint_offsets_move_the_object_by_the_offset():
     dq = adm.joint_offset(J)
     assert np.allclose(J @ dq, adm.offset, atol=1e-7)  # damped: off by lambda^2 / sigma^2 of the offset
     assert np.linalg.norm(dq) <= np.linalg.norm(np.linalg.pinv(J) @ adm.offset) + 1e-12  # the least-norm one
+
+
+def test_no_spin_about_the_direction_of_motion():
+    """A nut pushed along its stud: the moment about the stud (friction on the bore's flats) must not spin
+    it; a moment across the stud tilts it to follow the stud."""
+    adm = Admittance(ComplianceConfig())
+    v = np.array([0.0, 0.0, 0.05])
+    adm.update(np.array([0.0, 10.0, 0.0]), np.array([0.0, 0.0, 2.0]), v, DT)
+    assert adm.offset[5] == 0.0 and adm.offset[1] > 0
+    adm.update(np.array([0.0, 10.0, 0.0]), np.array([1.0, 0.0, 2.0]), v, DT)
+    assert adm.offset[3] > 0 and adm.offset[5] == 0.0

@@ -28,7 +28,7 @@ def _snaps(scene, n):
         q = q0 + 0.15 * k  # the arm turns a little further in each frame
         T = robot.fk(q) @ scene.task.T_tool_object
         joints = np.r_[q, robot.gripper_values(scene.task.gripper_opening_m)]
-        out.append(Snapshot(k / 240.0, "moving", joints, T, True, False))
+        out.append(Snapshot(k / 240.0, "moving", joints, T))
     return out
 
 
@@ -41,13 +41,12 @@ def test_the_helper_renders_the_frames_this_process_would(tmp_path):
         snaps = _snaps(scene, 6)
         here = render_snapshots(scene, task, snaps, _Cfg.size_wh, _Cfg.inset_wh, None)
         assert not np.array_equal(here[0], here[-1])  # the frames differ: the arm moved
-        rec = ExecutionRecorder(task, _Cfg(), 6, tmp_path, None, helper=True)
-        rec.snaps = [Snapshot(s.t, s.phase, s.joints, s.T_world_object, True, k in rec.key_steps)
-                     for k, s in enumerate(snaps)]
+        rec = ExecutionRecorder(task, _Cfg(), tmp_path, None, helper=True)
+        rec.snaps = snaps
         both = rec._render(scene, None)
         rec.close()
         assert len(both) == 6 and all(np.array_equal(a, b) for a, b in zip(here, both))
-        rec2 = ExecutionRecorder(task, _Cfg(), 6, tmp_path, None, helper=True)
+        rec2 = ExecutionRecorder(task, _Cfg(), tmp_path, None, helper=True)
         rec2.snaps = rec.snaps
         video, keys = rec2.finish(scene)
     finally:
