@@ -12,14 +12,15 @@ ROOT = Path(__file__).resolve().parents[1]
 #: everything under it; "=name" is that module alone.
 LAYERS = {
     0: ("=pipeline", "pipeline._quiet", "pipeline.errors", "pipeline.paths", "mocap_io.atomic", "mocap_io.transforms",
-        "pipeline.tsr", "pipeline.sources", "pipeline.tables", "pipeline.convex"),
+        "pipeline.tsr", "pipeline.sources", "pipeline.tables", "pipeline.convex", "pipeline.compliance"),
     1: ("mocap_io", "pipeline.bullet"),
     2: ("robots",),
     3: ("tasks",),
     4.1: ("pipeline.demonstration", "pipeline.pose_constraint", "pipeline.guiding", "pipeline.segmentation",
           "pipeline.exploration", "pipeline.learning", "pipeline.reachability", "pipeline.plots"),
     4.2: ("pipeline.planning",),
-    5: ("pipeline.plan_stage", "pipeline.placement", "pipeline.retiming", "pipeline.video", "pipeline.execution", "pipeline.cache",
+    5: ("pipeline.plan_stage", "pipeline.placement", "pipeline.retiming", "pipeline.video", "pipeline.execution_video",
+        "pipeline.execution", "pipeline.cache",
         "pipeline.html_report", "pipeline.tsr_export", "pipeline.recording"),
     6: ("pipeline.run",),
     7: ("pipeline.cli", "pipeline.benchmarks"),
