@@ -489,7 +489,9 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: ExecutionRecor
         else:
             t_end = t if t_end is None else t_end
             q_cmd, qd_cmd = traj.q[-1], hold
-            if phase is Phase.MOVING and t >= t_end + cfg.settle_s:
+            if phase is Phase.MOVING:  # the trajectory is done: hold the object at the goal
+                phase = Phase.HOLDING
+            if phase is Phase.HOLDING and t >= t_end + cfg.settle_s:
                 goal_err = _pose_err(_object_pose(rig), _goal(task, rig, _comply(rig, adm, q_cmd, hold, None, dt, False)))
                 if not task.release_at_goal:
                     break
@@ -502,7 +504,7 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: ExecutionRecor
             q_cmd = _comply(rig, adm, q_cmd, qd_cmd, mon.last_wrench, dt, update=moving)
         _control_step(rig, cfg, q_cmd, qd_cmd)
         mon.step(phase, q_cmd, moving)
-        if phase is Phase.MOVING and not jam:
+        if phase is not Phase.RELEASED and not jam:
             jam, jam_steps = _check_jam(task, cfg, rig, mon, jam_steps)
             if jam:
                 log.warning("%s: %s", task.name, jam)

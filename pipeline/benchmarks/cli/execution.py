@@ -18,7 +18,8 @@ from tasks import TASK_NAMES, resolve_task
 
 FIELDS = ["robot", "task", "seed", "retimer", "success", "failed_stage", "reason", "demonstration_s", "learn_s", "plan_s",
           "retime_s", "execute_s", "total_s", "trajectory_s", "v_ratio", "a_ratio", "goal_error_mm", "goal_error_deg",
-          "rest_error_mm", "max_penetration_mm", "max_tilt_deg", "max_tracking_error_rad", "cpu_steal", "commit"]
+          "rest_error_mm", "rest_displacement_mm", "max_penetration_mm", "penetration_moving_mm", "penetration_holding_mm",
+          "penetration_released_mm", "max_tilt_deg", "max_tracking_error_rad", "cpu_steal", "commit"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,7 +60,11 @@ def main(argv: list[str] | None = None) -> int:
                                trajectory_s=(rep.get("retiming") or {}).get("duration_s"), v_ratio=lr.get("velocity"),
                                a_ratio=lr.get("acceleration"), goal_error_mm=m.get("goal_error_mm"),
                                goal_error_deg=m.get("goal_error_deg"), rest_error_mm=m.get("rest_error_mm"),
-                               max_penetration_mm=m.get("max_penetration_mm"), max_tilt_deg=m.get("max_tilt_deg"),
+                               rest_displacement_mm=m.get("rest_displacement_mm"),
+                               max_penetration_mm=m.get("max_penetration_mm"),
+                               **{f"penetration_{ph}_mm": (m.get("penetration_mm_by_phase") or {}).get(ph)
+                                  for ph in ("moving", "holding", "released")},
+                               max_tilt_deg=m.get("max_tilt_deg"),
                                max_tracking_error_rad=m.get("max_tracking_error_rad"),
                                cpu_steal=steal_share(c0, cpu_times()), commit=git_commit())
                     rows.append(row)
