@@ -54,10 +54,11 @@ class ExecConfig:
     # success: the object within these of the goal when the settling ends, and at rest after a release
     goal_tol_m: float = 0.002
     goal_tol_deg: float = 2.0
-    # after a release no point of the object (the vertices of its convex pieces) may move farther than this
-    # from where it was let go (at the goal, within goal_tol): a nut sagging onto its stud by its clearance
-    # and spinning a few degrees about it moves its corners by ~2 mm, a wheel turned 3 degrees on its hub
-    # moves its rim by 16 mm
+    # after a release no point of the object (the vertices of its convex pieces) may end farther than this
+    # from where it was let go (at the goal, within goal_tol) or from the goal, whichever is nearer: a nut
+    # sagging onto its stud by its clearance and spinning a few degrees about it moves its corners by
+    # ~2 mm, a wheel turned 3 degrees on its hub moves its rim by 16 mm; a wheel let go 1 degree off a
+    # turned hub settles onto it
     rest_tol_m: float = 0.005
     max_penetration_m: float = 0.0003  # anywhere, in any phase: a deeper run is never a success
     # jam: while the arm moves, the object in contact with the scene (summed normal force over
@@ -77,6 +78,7 @@ class ExecConfig:
     # real time (F the summed contact force, N), at most max_slowdown times slower: the arm slows down in
     # contact and the compliance has time to give way; the run ends by max_slowdown times its nominal length
     contact_slowdown_n: float = 20.0
+    jam_backoff_s: float = 0.1  # a jammed arm stops where the trajectory was this long before
     max_slowdown: float = 4.0
     # the execution world's model error: the reference body moved by this in its own frame (planning
     # keeps the nominal model, as with a real calibration error)
@@ -128,7 +130,9 @@ class ExecutionMetrics:
     held_joints: int
     rest_error_mm: float | None = None  # tasks that let go: where the object came to rest
     rest_error_deg: float | None = None
-    rest_displacement_mm: float | None = None  # the farthest any point of the object moved after the release
+    # after a release, the farthest any point of the object is from where it was let go or from the goal,
+    # whichever is nearer
+    rest_displacement_mm: float | None = None
     max_tilt_deg: float | None = None  # tasks with a tilt limit (the cup)
     tilt_limit_deg: float | None = None
     jam: str = ""  # why the arm was stopped, with the numbers ("" when it was not)
@@ -358,6 +362,17 @@ class _Monitor:
             self.max_tilt = max(self.max_tilt, _tilt_deg(_object_pose(self.rig)))
 
 
+def _held_off(task, cfg: ExecConfig, mon: "_Monitor", goal_err) -> str:
+    """The jam of an object that the trajectory brought to its end off its goal, pressed against the scene
+    (the compliance took up the push, so the arm was never held back); else ""."""
+    mm, deg = goal_err[0] * 1000, goal_err[1]
+    touching = mon.last_force > 0.0 or mon.last_pen > 0.0
+    if not touching or (mm <= cfg.goal_tol_m * 1000 and deg <= cfg.goal_tol_deg):
+        return ""
+    return (f"the {task.moving.name} ended {mm:.1f} mm / {deg:.1f} deg off its goal, held there by the "
+            f"{mon.last_pen_body or 'scene'} ({mon.last_force:.0f} N of contact force): the arm stopped there")
+
+
 def _pressed_in(task, mon: "_Monitor", rig: _Rig, cfg: ExecConfig) -> str:
     left_mm = 1000 * float(np.linalg.norm(_object_pose(rig)[:3, 3] - task.T_world_goal[:3, 3]))
     return (f"the {task.moving.name} pressed {1000 * mon.last_pen:.2f} mm into the {mon.last_pen_body} "
@@ -406,8 +421,8 @@ def _verdict(task, cfg: ExecConfig, m: ExecutionMetrics) -> list[str]:
                      f"(tolerance {cfg.goal_tol_m * 1000:.0f} mm / {cfg.goal_tol_deg:.0f} deg)")
     if m.rest_displacement_mm is not None and m.rest_displacement_mm > cfg.rest_tol_m * 1000:
         fails.append(f"after release a point of the object moved {m.rest_displacement_mm:.1f} mm from where it was "
-                     f"let go (tolerance {cfg.rest_tol_m * 1000:.0f} mm; it rests {m.rest_error_mm:.1f} mm / "
-                     f"{m.rest_error_deg:.1f} deg from the goal)")
+                     f"let go and from the goal (tolerance {cfg.rest_tol_m * 1000:.0f} mm; it rests "
+                     f"{m.rest_error_mm:.1f} mm / {m.rest_error_deg:.1f} deg from the goal)")
     if m.max_penetration_mm > cfg.max_penetration_m * 1000:
         fails.append(f"the object penetrated the scene {m.max_penetration_mm:.2f} mm (more than "
                      f"{cfg.max_penetration_m * 1000:.1f} mm)")
@@ -422,7 +437,8 @@ def _metrics(task, cfg: ExecConfig, rig: _Rig, mon: _Monitor, goal_err, T_end, T
              wall_s: float, released: bool) -> ExecutionMetrics:
     goal_err = _pose_err(T_end, task.T_world_goal) if goal_err is None else goal_err
     rest = _pose_err(T_end, task.T_world_goal) if released else None
-    disp = _displacement(task.moving, T_end, T_put) if released else None
+    disp = (min(_displacement(task.moving, T_end, T_put), _displacement(task.moving, T_end, task.T_world_goal))
+            if released else None)
     tilt = task.tilt_limit_deg is not None
     return ExecutionMetrics(
         trajectory_s=round(t_traj, 3), simulated_s=round(n_steps * (1.0 / cfg.physics_hz), 3),
@@ -493,6 +509,10 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: ExecutionRecor
                 phase = Phase.HOLDING
             if phase is Phase.HOLDING and t >= t_end + cfg.settle_s:
                 goal_err = _pose_err(_object_pose(rig), _goal(task, rig, _comply(rig, adm, q_cmd, hold, None, dt, False)))
+                jam = _held_off(task, cfg, mon, goal_err)
+                if jam:  # not at its goal and held there by the scene: a jam, and no release
+                    log.warning("%s: %s", task.name, jam)
+                    break
                 if not task.release_at_goal:
                     break
                 T_put = _object_pose(rig)  # where it is let go
@@ -508,7 +528,9 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: ExecutionRecor
             jam, jam_steps = _check_jam(task, cfg, rig, mon, jam_steps)
             if jam:
                 log.warning("%s: %s", task.name, jam)
-                q_stop, stop_at = _arm_positions(rig), t + cfg.settle_s
+                # back off along the trajectory, so that the arm stops without pressing on
+                q_back = traj.at(max(0.0, tau - cfg.jam_backoff_s))[0] if moving else q_cmd
+                q_stop, stop_at = _comply(rig, adm, q_back, hold, None, dt, False), t + cfg.settle_s
         if k % every == 0:
             track.append((t, _object_pose(rig)))
         if rec is not None:
