@@ -26,6 +26,7 @@ from pipeline.sources import git_commit
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after the backend)
+from matplotlib.ticker import NullFormatter  # noqa: E402
 
 
 def _table(rows: list[dict], what: str) -> str:
@@ -47,8 +48,12 @@ def _plot(rows: list[dict], path: Path, xlabel: str, title: str, log_x: bool) ->
                         alpha=0.2)
     if log_x:
         ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())
     xs = sorted({r["x"] for r in rows})
     ax.set_xticks(xs, [f"{x:g}" for x in xs])
+    unsolved = [f"{r['method']}: 0/{r['trials']} at {r['label']}" for r in rows if not len(r["times"])]
+    if unsolved:
+        ax.text(0.02, 0.02, "none solved: " + "; ".join(unsolved), transform=ax.transAxes, fontsize=7, va="bottom")
     ax.set_yscale("log")
     ax.set_xlabel(xlabel)
     ax.set_ylabel("planning time of the solved trials (s)")
@@ -73,7 +78,7 @@ def _bench(files: dict, method: str, n: int, timeout_s: float, out: Path, label)
     for x, f in files.items():
         d = df[(df.task == Path(f).parent.name) & (df.method == method)]
         rows.append({"x": x, "label": label(x), "method": method, "trials": len(d),
-                     "times": d[d.status == "success"].time_s.to_numpy()})
+                     "times": d[d.status == "success"].time_s.to_numpy(), "commits": set(d.commit)})
     return rows
 
 
@@ -109,7 +114,8 @@ def main(argv: list[str] | None = None) -> int:
     text = ("# How planning cost grows\n\n"
             f"```text\npython scripts/bench_scaling.py --trials {a.trials} --baseline-trials {a.baseline_trials} "
             f"--timeout-s {a.timeout_s:g}\n```\n\n"
-            f"Commit {git_commit()}, {m['cpu']} ({m['cores']} cores), {a.timeout_s:g} s per trial, planner seeds "
+            f"Trials at commit {', '.join(sorted(set().union(*(r['commits'] for r in clear + obst))))} (this page at "
+            f"{git_commit()}), {m['cpu']} ({m['cores']} cores), {a.timeout_s:g} s per trial, planner seeds "
             f"0-{a.trials - 1}.\n\n"
             "## Clearance\n\nremove_nut with the nut's bore made for each radial clearance over the same stud, and as "
             "much room to the hub's face at the start; each variant has its own demonstration (the same script "
