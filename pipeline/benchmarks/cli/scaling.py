@@ -54,7 +54,12 @@ def _plot(rows: list[dict], path: Path, xlabel: str, title: str, log_x: bool) ->
     unsolved = [f"{r['method']}: 0/{r['trials']} at {r['label']}" for r in rows if not len(r["times"])]
     if unsolved:
         ax.text(0.02, 0.02, "none solved: " + "; ".join(unsolved), transform=ax.transAxes, fontsize=7, va="bottom")
-    ax.set_yscale("log")
+    meds = [np.median(r["times"]) for r in rows if len(r["times"])]
+    if meds and max(meds) > 10 * min(meds):  # a log scale only where the times span a decade
+        ax.set_yscale("log")
+        ax.yaxis.set_minor_formatter(NullFormatter())
+    else:
+        ax.set_ylim(bottom=0)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("planning time of the solved trials (s)")
     ax.set_title(title)
