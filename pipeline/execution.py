@@ -85,6 +85,10 @@ class ExecConfig:
     T_refbody_error: tuple | None = None  # a 4x4 pose as nested tuples, or None
     # the object held off its modelled grasp by this (a 4x4 pose in the object's frame, or None)
     T_grasp_error: tuple | None = None
+    # Bullet keeps a contact point until its bodies drift apart by this much (m); every measured run
+    # (run_task, the end-to-end and fault benchmarks) planned first in its process and so ran at
+    # planning's 0.1 mm
+    contact_breaking_threshold_m: float = 1e-4
     # the arm gives way to contact forces in the passage (pipeline.compliance)
     compliance: ComplianceConfig = ComplianceConfig()
     # an object that starts this close to the reference body rests on it or sits in its passage: in a world
@@ -216,8 +220,11 @@ def _setup(task, traj: Trajectory, cfg: ExecConfig, c: int, T_world_error: np.nd
     """The scene in client ``c`` with gravity, the arm at the trajectory's start, the object held by a
     fixed constraint at the grasp, every other joint held, and the arm's weight counterbalanced.
     ``T_world_error``: the reference body's model error in the world frame (see :func:`_start_pose`)."""
-    scene = build_scene(task, c, with_robot=True, for_rendering=cfg.video, contact_breaking_threshold_m=None,
-                        freeze_held=True)
+    # Bullet's contact breaking threshold is one global of the library, not a setting of a client: left
+    # alone, execution would inherit whatever the last scene built in this process set (planning's
+    # 0.1 mm, or Bullet's 2 cm in a fresh process), and the same run would give other contacts. Set it.
+    scene = build_scene(task, c, with_robot=True, for_rendering=cfg.video,
+                        contact_breaking_threshold_m=cfg.contact_breaking_threshold_m, freeze_held=True)
     scene.checker.for_physics()
     robot, moving = scene.robot, scene.moving
     pb.setGravity(0, 0, -9.81, physicsClientId=c)

@@ -66,8 +66,7 @@ _HELPER: dict = {}
 
 def _helper_init(task) -> None:
     c = pb.connect(pb.DIRECT)
-    _HELPER["scene"] = build_scene(task, c, with_robot=True, for_rendering=True, contact_breaking_threshold_m=None,
-                                   freeze_held=True)
+    _HELPER["scene"] = build_scene(task, c, with_robot=True, for_rendering=True, freeze_held=True)
     _HELPER["task"] = task
 
 

@@ -214,3 +214,22 @@ def test_compliance_takes_up_a_model_error_that_a_stiff_arm_cannot(insert_nut_tr
     assert soft.success, soft.reason
     m = soft.metrics
     assert m.compliance_offset_mm > 0.1 and m.max_penetration_mm <= 0.3 and m.goal_error_mm < 2.0
+
+
+def test_execution_does_not_depend_on_what_ran_before_it_in_the_process():
+    """Bullet's contact breaking threshold is a global of the library: a scene built earlier in the process
+    (planning's 0.1 mm, or a fresh process's 2 cm) must not change an execution."""
+    from pipeline.execution import ExecConfig, execute
+    from tasks import get_task
+
+    task = get_task("insert_nut")
+    traj = hold_at_goal(task)
+    cfg = ExecConfig(video=False, settle_s=0.2, release_settle_s=0.6)
+    out = []
+    for threshold in (0.02, 1e-4):
+        c = pb.connect(pb.DIRECT)
+        pb.setPhysicsEngineParameter(contactBreakingThreshold=threshold, physicsClientId=c)
+        pb.disconnect(c)
+        m = execute(task, traj, cfg).metrics
+        out.append((m.max_penetration_mm, m.rest_error_mm, m.rest_error_deg))
+    assert out[0] == out[1]
