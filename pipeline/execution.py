@@ -63,8 +63,9 @@ class ExecConfig:
     max_penetration_m: float = 0.0003  # anywhere, in any phase: a deeper run is never a success
     # jam: while the arm moves, the object in contact with the scene (summed normal force over
     # jam_contact_n) and held back from where the commanded arm would put it by more than jam_lag_m, or a
-    # joint behind its command by more than jam_tracking_rad, or the arm itself pressing on the scene with
-    # more than jam_contact_n, for jam_time_s; the arm then stops where it is and the run fails. A brushing contact presses hard but does not hold the object back: nominal
+    # joint behind its command by more than jam_tracking_rad, or the arm itself touching the scene, for
+    # jam_time_s; the arm then backs off and the run fails. A brushing contact presses hard but does not
+    # hold the object back: nominal
     # runs of the eight tasks (seed 0) reach 71 N (remove_nut) with the object within 0.1 mm of its
     # commanded pose and 0.003 rad of tracking error
     jam_contact_n: float = 5.0
@@ -350,11 +351,10 @@ class _Monitor:
         key = str(phase)
         self.pen_by_phase[key] = max(self.pen_by_phase.get(key, 0.0), pen)
         self.force_by_phase[key] = max(self.force_by_phase.get(key, 0.0), force)
-        arm_hit = False
         self.last_arm_force, self.last_arm_pair, self.arm_touching = 0.0, ("", ""), False
         for cp in pb.getContactPoints(bodyA=robot.body, physicsClientId=c):
             if cp[2] in self.rig.env and cp[3] in self.rig.arm_links and cp[8] <= 0.0:  # touching, not near
-                arm_hit = self.arm_touching = True
+                self.arm_touching = True
                 self.last_arm_force += float(cp[9])
                 self.last_arm_pair = (robot.link_name.get(cp[3], str(cp[3])), scene.names.get(cp[2], str(cp[2])))
                 depth = max(0.0, -cp[8])
@@ -362,11 +362,16 @@ class _Monitor:
                 self._record(f"{robot.name}/{robot.link_name.get(cp[3], cp[3])}-{scene.names.get(cp[2], cp[2])}", cp,
                              depth, False)
         if phase is Phase.RELEASED:
-            self.release_contact_steps += arm_hit
+            self.release_contact_steps += self.arm_touching
         else:
-            self.arm_contact_steps += arm_hit
+            self.arm_contact_steps += self.arm_touching
         if self.task.tilt_limit_deg is not None:
             self.max_tilt = max(self.max_tilt, _tilt_deg(_object_pose(self.rig)))
+
+
+def _mm_from_goal(task, rig: _Rig) -> float:
+    """How far (mm) the object's origin is from the goal's, in the executed world."""
+    return 1000 * float(np.linalg.norm(_object_pose(rig)[:3, 3] - task.T_world_goal[:3, 3]))
 
 
 def _held_off(task, cfg: ExecConfig, mon: "_Monitor", goal_err) -> str:
@@ -381,7 +386,7 @@ def _held_off(task, cfg: ExecConfig, mon: "_Monitor", goal_err) -> str:
 
 
 def _pressed_in(task, mon: "_Monitor", rig: _Rig, cfg: ExecConfig) -> str:
-    left_mm = 1000 * float(np.linalg.norm(_object_pose(rig)[:3, 3] - task.T_world_goal[:3, 3]))
+    left_mm = _mm_from_goal(task, rig)
     return (f"the {task.moving.name} pressed {1000 * mon.last_pen:.2f} mm into the {mon.last_pen_body} "
             f"{left_mm:.0f} mm before the goal with {mon.last_force:.0f} N of contact force (more than "
             f"{1000 * cfg.jam_penetration_m:.1f} mm): the arm stopped")
@@ -391,8 +396,7 @@ def _jam_reason(task, mon: "_Monitor", rig: _Rig, cfg: ExecConfig, jam_steps: in
     """The reason a jam gives, with its numbers, once it has lasted ``jam_time_s``; else ""."""
     if jam_steps < max(1, int(round(cfg.jam_time_s * cfg.physics_hz))):
         return ""
-    T = _object_pose(rig)
-    left_mm = 1000 * float(np.linalg.norm(T[:3, 3] - task.T_world_goal[:3, 3]))
+    left_mm = _mm_from_goal(task, rig)
     if mon.arm_touching:
         link, body = mon.last_arm_pair
         return (f"the arm's {link} met the {body} {left_mm:.0f} mm before the goal, with {mon.last_arm_force:.0f} N "
