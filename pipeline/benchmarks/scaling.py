@@ -19,7 +19,7 @@ from mocap_io.atomic import atomic_write_text
 from pipeline.bullet import pb
 from pipeline.cache import learned_for_task
 from pipeline.plan_stage import plan_task
-from tasks import build_scene, get_task, with_demo_endpoints
+from tasks import BUILTIN_DIR, build_scene, get_task, task_file_of, with_demo_endpoints
 from tasks.demo import DEMO_SEEDS, DemoConfig, synthesize_demo
 from tasks.geometry import write_obj
 from tasks.objects import HubDims, LugNutDims
@@ -27,7 +27,6 @@ from tasks.objects import HubDims, LugNutDims
 __all__ = ["CLEARANCES_MM", "OBSTACLE_COUNTS", "nut_variant", "variant_name", "obstacle_variants"]
 
 CLEARANCES_MM = (0.5, 1.0, 2.0, 4.0)
-_TASK_DIR = Path(__file__).resolve().parents[2] / "tasks"
 
 
 def variant_name(clearance_mm: float) -> str:
@@ -53,10 +52,10 @@ def nut_variant(out_dir: Path, clearance_mm: float) -> Path:
     d.mkdir(parents=True, exist_ok=True)
     body = nut.body()
     write_obj(body, d / "lug_nut.obj")
-    text = (_TASK_DIR / "remove_nut" / "task.toml").read_text()
+    text = task_file_of("remove_nut").read_text()
     text = _substitute(text, 'name = "remove_nut"', f'name = "{name}"')
     text = _substitute(text, "(1 mm radial clearance", f"({clearance_mm:g} mm radial clearance")
-    text = _substitute(text, 'geometry = "../models/hub_nut.obj"', f'geometry = "{_TASK_DIR / "models" / "hub_nut.obj"}"')
+    text = _substitute(text, 'geometry = "../models/hub_nut.obj"', f'geometry = "{BUILTIN_DIR / "models" / "hub_nut.obj"}"')
     text = _substitute(text, 'geometry = "../models/lug_nut.obj"', 'geometry = "lug_nut.obj"')
     text = _substitute(text, "opening_m = 0.021", f"opening_m = {flats + 0.002:.4f}")
     # the start leaves as much room to the hub's face as around the stud (the built-in: 1 mm)
@@ -120,7 +119,7 @@ def obstacle_variants(out_dir: Path, counts=OBSTACLE_COUNTS, seed: int = 0, marg
     ``margin_m`` beside the arm's and the nut's sweep along the path planned without them (planner seed 0),
     so that every variant keeps a solution and the posts crowd the space around it. The posts of ``k``
     include those of every smaller count. Returns {k: task file}."""
-    base_file = _TASK_DIR / "remove_nut_obstacle" / "task.toml"
+    base_file = task_file_of("remove_nut_obstacle")
     base = get_task("remove_nut_obstacle")
     learned = learned_for_task(base).constraints
     c = pb.connect(pb.DIRECT)
@@ -139,9 +138,9 @@ def obstacle_variants(out_dir: Path, counts=OBSTACLE_COUNTS, seed: int = 0, marg
     region = ((allp[:, 0].min() - 0.25, allp[:, 0].max() + 0.1), (allp[:, 1].min() - 0.25, allp[:, 1].max() + 0.25))
     posts = _posts(sweep, max(counts), np.random.default_rng(seed), margin_m, region)
     text = base_file.read_text()
-    text = _substitute(text, 'geometry = "../models/hub_nut.obj"', f'geometry = "{_TASK_DIR / "models" / "hub_nut.obj"}"')
-    text = _substitute(text, 'geometry = "../models/lug_nut.obj"', f'geometry = "{_TASK_DIR / "models" / "lug_nut.obj"}"')
-    text = _substitute(text, 'task = "../remove_nut/task.toml"', f'task = "{_TASK_DIR / "remove_nut" / "task.toml"}"')
+    text = _substitute(text, 'geometry = "../models/hub_nut.obj"', f'geometry = "{BUILTIN_DIR / "models" / "hub_nut.obj"}"')
+    text = _substitute(text, 'geometry = "../models/lug_nut.obj"', f'geometry = "{BUILTIN_DIR / "models" / "lug_nut.obj"}"')
+    text = _substitute(text, 'task = "../remove_nut/task.toml"', f'task = "{task_file_of("remove_nut")}"')
     out = {}
     for k in counts:
         name = f"remove_nut_obstacle_{k}posts"
