@@ -79,7 +79,9 @@ class ExecConfig:
     # real time (F the summed contact force, N), at most max_slowdown times slower: the arm slows down in
     # contact and the compliance has time to give way; the run ends by max_slowdown times its nominal length
     contact_slowdown_n: float = 20.0
-    jam_backoff_s: float = 0.1  # a jammed arm stops where the trajectory was this long before
+    # a jammed arm runs its trajectory backwards, at the trajectory's own speed, for this long, then stops
+    # there (a jump back in one step bounces the object into the other side of the passage)
+    jam_backoff_s: float = 0.1
     max_slowdown: float = 4.0
     # the execution world's model error: the reference body moved by this in its own frame (planning
     # keeps the nominal model, as with a real calibration error)
@@ -497,15 +499,21 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: ExecutionRecor
     mon = _Monitor(task, rig, max_tilt=_tilt_deg(rig.T_obj0))
     phase, goal_err, hold = Phase.MOVING, None, np.zeros(len(rig.scene.robot.arm_joints))
     every = max(1, int(round(cfg.physics_hz / cfg.fps)))
-    jam, jam_steps, stop_at, q_stop, t_end = "", 0, None, None, None
+    jam, jam_steps, stop_at, t_end = "", 0, None, None
+    tau_back = None  # the trajectory's clock backing off after a jam (None: stopped where the arm was)
     adm, T_put, tau = Admittance(cfg.compliance), None, 0.0
     t_wall = time.perf_counter()
     k = 0
     for k in range(int(cfg.max_slowdown * n_est) + 1):
         t = k * dt
         moving = not jam and tau <= t_traj
-        if jam:  # stopped: hold where the arm is, for settle_s, then end
-            q_cmd, qd_cmd = q_stop, hold
+        if jam:  # back off, then hold there, for settle_s in all, then end
+            if tau_back is not None:
+                tau_back = max(tau_back - dt, tau_jam - cfg.jam_backoff_s, 0.0)
+                q_cmd, qd_cmd = traj.at(tau_back)
+                q_cmd, qd_cmd = _comply(rig, adm, q_cmd, hold, None, dt, False), -qd_cmd
+            else:
+                q_cmd, qd_cmd = q_jam, hold
             if t >= stop_at:
                 break
         elif moving:
@@ -540,8 +548,8 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: ExecutionRecor
             if jam:
                 log.warning("%s: %s", task.name, jam)
                 # back off along the trajectory, so that the arm stops without pressing on
-                q_back = traj.at(max(0.0, tau - cfg.jam_backoff_s))[0] if moving else q_cmd
-                q_stop, stop_at = _comply(rig, adm, q_back, hold, None, dt, False), t + cfg.settle_s
+                tau_jam, tau_back, q_jam = tau, (tau if moving else None), q_cmd
+                stop_at = t + cfg.settle_s
         if k % every == 0:
             track.append((t, _object_pose(rig)))
         if rec is not None:

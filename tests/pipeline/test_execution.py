@@ -233,3 +233,17 @@ def test_execution_does_not_depend_on_what_ran_before_it_in_the_process():
         m = execute(task, traj, cfg).metrics
         out.append((m.max_penetration_mm, m.rest_error_mm, m.rest_error_deg))
     assert out[0] == out[1]
+
+
+def test_a_hub_far_off_its_model_jams_and_the_arm_stops_cleanly(insert_nut_trajectory):
+    """The hub 4 mm off sideways (four times the nut's clearance): the nut meets the hub's face, the jam
+    stops the arm well before the goal and it backs off, with no penetration past the 0.3 mm bound."""
+    from pipeline.execution import ExecConfig, execute
+
+    task, traj = insert_nut_trajectory
+    E = tuple(map(tuple, np.array([[1, 0, 0, 0.0], [0, 1, 0, 0.004], [0, 0, 1, 0], [0, 0, 0, 1.0]])))
+    ex = execute(task, traj, ExecConfig(video=False, T_refbody_error=E))
+    m = ex.metrics
+    assert not ex.success and m.jam and "the arm stopped" in m.jam
+    assert m.max_penetration_mm <= 0.3
+    assert m.goal_error_mm > 10.0  # stopped where it met the hub, not forced on
