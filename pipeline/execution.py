@@ -500,7 +500,8 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: _Rig, rec: ExecutionRecor
     phase, goal_err, hold = Phase.MOVING, None, np.zeros(len(rig.scene.robot.arm_joints))
     every = max(1, int(round(cfg.physics_hz / cfg.fps)))
     jam, jam_steps, stop_at, t_end = "", 0, None, None
-    tau_back = None  # the trajectory's clock backing off after a jam (None: stopped where the arm was)
+    # after a jam: the trajectory's clock backing off from tau_jam (None: the arm stays at q_jam)
+    tau_back, tau_jam, q_jam = None, 0.0, None
     adm, T_put, tau = Admittance(cfg.compliance), None, 0.0
     t_wall = time.perf_counter()
     k = 0

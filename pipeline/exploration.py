@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import math
 import multiprocessing as mp
+import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -46,7 +47,8 @@ class ExplorationConfig:
     max_neighbors: int = 4  # connection attempts per sample
     n_workers: int = 2  # at most this many processes (this one and n_workers - 1 helpers)
     # helpers start once the jobs left would take this process longer than this (s) at its last job's pace: a
-    # helper takes ~0.5-1 s to start (imports, its own scene), more than a cheap exploration (the cup's) lasts
+    # spawned helper takes ~0.5-1 s to start (imports, its own scene), more than a cheap exploration (the
+    # cup's) lasts; a forked one (see _helper_context) ~0.1 s
     helper_min_work_s: float = 1.5
     max_resample: int = 50  # draws per accepted sample before giving up on the pose constraint
     reject_unreachable: bool = False  # drop samples the PR2 cannot hold (IK with the grasp); ~30x a check
@@ -358,6 +360,17 @@ def _worker_run(args):
     return out
 
 
+def _helper_context():
+    """The start method of the helpers: ``fork`` where the platform has it and this process runs no other
+    thread (a forked helper inherits the imports and starts in ~0.1 s instead of the ~1 s a spawned one
+    spends importing, measured on hang_tire's exploration: 4.4 s against 5.6 s; the same results), else
+    ``spawn`` (a fork beside running threads can inherit a lock some thread holds). Either way a helper
+    builds its own PyBullet client and scene in :func:`_worker_init`."""
+    if "fork" in mp.get_all_start_methods() and threading.active_count() == 1:
+        return mp.get_context("fork")
+    return mp.get_context("spawn")
+
+
 def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
     """Run the jobs in this process and in up to ``cfg.n_workers - 1`` helper processes (a
     ``ProcessPoolExecutor`` whose initializer builds each helper's scene), each helper holding at most one
@@ -395,7 +408,7 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
                 t_now = time.perf_counter()
                 last_s, t_last = t_now - t_last, t_now
                 if pool is None and n_helpers and last_s * (len(jobs) - done) > cfg.helper_min_work_s:
-                    pool = ProcessPoolExecutor(n_helpers, mp_context=mp.get_context("spawn"),
+                    pool = ProcessPoolExecutor(n_helpers, mp_context=_helper_context(),
                                                initializer=_worker_init, initargs=(task, cfg.reject_unreachable))
                 collect([f for f in list(inflight) if f.done()])
             else:

@@ -50,19 +50,26 @@ class ClearanceEstimate:
                 "spans_mm": [round(s * 1000, 3) for s in self.spans_m], "n_probed": self.n_probed}
 
 
-def _slide(scene: Scene, T: np.ndarray, u: np.ndarray, cap_m: float) -> float:
-    """How far the object at world pose ``T`` moves along unit ``u`` before it touches the scene (<= cap)."""
-    s = 0.0
+def _slide(scene: Scene, T: np.ndarray, u: np.ndarray, cap_m: float, first_cap_m: float = 0.002) -> float:
+    """How far the object at world pose ``T`` moves along unit ``u`` before it touches the scene (<= cap).
+
+    Conservative advancement on the distance query. The query's own cap starts at ``first_cap_m`` and
+    doubles while the object is that clear: a distance query costs with its cap (the wheel's: 65 us at
+    2 mm, 360 us at 4 cm), and a slide spends most of its queries near the touch."""
+    s, c = 0.0, min(first_cap_m, cap_m)
     for _ in range(60):
         Ts = T.copy()
         Ts[:3, 3] += s * u
         p, q = pq_from_pose(Ts)
-        d = scene.object_clearance_pq(p.tolist(), q.tolist(), cap_m - s)
+        c = min(c, cap_m - s)
+        d = scene.object_clearance_pq(p.tolist(), q.tolist(), c)
         if d <= _TOUCH_M:
             return s
         s += d
         if s >= cap_m:
             return cap_m
+        if d >= c:
+            c *= 2.0
     return s
 
 
@@ -76,6 +83,19 @@ def _spans(scene: Scene, T: np.ndarray, axes: np.ndarray, cap_m: float) -> np.nd
     return np.array([_slide(scene, T, u, cap_m) + _slide(scene, T, -u, cap_m) for u in axes])
 
 
+def _nearest_gaps(scene: Scene, T_path: np.ndarray, cap_m: float, n: int, first_cap_m: float = 0.005) -> np.ndarray:
+    """Each pose's gap to the scene (m), exact for at least the ``n`` nearest free poses and at least
+    ``first_cap_m`` (a lower bound) for the others: all poses are queried at the cheap cap, and only when
+    fewer than ``n`` free poses lie within it are the rest queried at ``cap_m``. The ``n`` nearest and their
+    order are those of exact gaps (every pose left at the small cap is farther than any below it)."""
+    small = min(first_cap_m, cap_m)
+    gaps = np.array([pose_gap_m(scene, T, small) for T in T_path])
+    if np.count_nonzero((gaps > _TOUCH_M) & (gaps < small)) < n and small < cap_m:
+        for i in np.flatnonzero(gaps >= small):
+            gaps[i] = pose_gap_m(scene, T_path[i], cap_m)
+    return gaps
+
+
 def tightest_clearance(scene: Scene, T_ref_path: np.ndarray, T_ref_ends=(), cap_m: float = 0.02,
                        n_probe: int = 12) -> ClearanceEstimate:
     """The tightest clearance along a demonstrated path ``T_ref_path`` (N, 4, 4, reference frame) in
@@ -85,7 +105,7 @@ def tightest_clearance(scene: Scene, T_ref_path: np.ndarray, T_ref_ends=(), cap_
     graze the walls); ``cap_m`` bounds a span's half (a pose in the open gives ``cap_m``)."""
     T_world_ref = scene.task.T_world_ref
     T_path = np.einsum("ij,njk->nik", T_world_ref, np.asarray(T_ref_path, dtype=float))
-    gaps = np.array([pose_gap_m(scene, T, 2 * cap_m) for T in T_path])
+    gaps = _nearest_gaps(scene, T_path, 2 * cap_m, n_probe)
     free = np.flatnonzero(gaps > _TOUCH_M)
     order = free[np.argsort(gaps[free], kind="stable")][:n_probe]
     per, spans_at = [], []

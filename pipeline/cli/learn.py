@@ -24,6 +24,9 @@ from ..recording import write_recording
 
 __all__ = ["main"]
 
+# no tqdm monitor thread: the exploration forks its helper only from a process with one thread
+tqdm.monitor_interval = 0
+
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="lfd-learn", description=__doc__,

@@ -22,6 +22,9 @@ from ..run import RunConfig, run_task
 
 __all__ = ["main", "parser"]
 
+# no tqdm monitor thread: the exploration forks its helper only from a process with one thread
+tqdm.monitor_interval = 0
+
 
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="lfd-run", description=__doc__,
