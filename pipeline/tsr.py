@@ -10,6 +10,7 @@ family at pitch = +-pi/2) the one closest to the bounds is used.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,6 +33,16 @@ def angle_interval_displacement(a: float, lo: float, hi: float) -> float:
     return above if above <= below else -below
 
 
+def _interval_displacement(a: float, lo: float, hi: float) -> float:
+    """:func:`angle_interval_displacement` for finite bounds less than a turn apart, on Python floats (the
+    scalar path of :meth:`TSR.displacement`, which the planner calls ~10^5 times a plan)."""
+    ap = lo + ((a - lo) % TWO_PI)
+    if ap <= hi:
+        return 0.0
+    above, below = ap - hi, lo + TWO_PI - ap
+    return above if above <= below else -below
+
+
 def _axis_angle_matrices(u: np.ndarray, ang: np.ndarray) -> np.ndarray:
     return rotvec_to_matrix(u * ang[:, None]).reshape(-1, 3, 3)
 
@@ -40,14 +51,37 @@ def _rot_displacement(rpy: np.ndarray, B: np.ndarray) -> np.ndarray:
     return np.array([angle_interval_displacement(rpy[k], B[3 + k, 0], B[3 + k, 1]) for k in range(3)])
 
 
-def _best_rpy_displacement(R: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Rotational displacement for the equivalent rpy triple closest to the bounds."""
-    return closest_rpy(R, B)[1]
+def _rot_bounds(B: np.ndarray) -> tuple:
+    """Per rotation dimension of bounds ``B`` (6, 2): (lo, hi) as Python floats, or None where unbounded."""
+    return tuple((float(B[3 + k, 0]), float(B[3 + k, 1]))
+                 if np.isfinite(B[3 + k]).all() and B[3 + k, 1] - B[3 + k, 0] < TWO_PI else None for k in range(3))
+
+
+def _closest_principal(m: list, rb: tuple):
+    """:func:`closest_rpy` for a rotation given as nested lists ``m`` (3x3 at least) and bounds ``rb``
+    (:func:`_rot_bounds`), on Python floats; None near the pitch singularity (the caller takes
+    :func:`closest_rpy`'s general path there). Of two equally near triples, the first."""
+    s = -m[2][0]
+    s = 1.0 if s > 1.0 else (-1.0 if s < -1.0 else s)
+    p = math.asin(s)
+    if abs(s) >= 1.0 - 1e-12 or abs(abs(p) - np.pi / 2) < 1e-6:
+        return None
+    r, y = math.atan2(m[2][1], m[2][2]), math.atan2(m[1][0], m[0][0])
+    best, best_d, best_n = None, None, 0.0
+    for c in ((r, p, y), (r + np.pi, np.pi - p, y + np.pi)):
+        dc = [0.0 if b is None else _interval_displacement(c[k], b[0], b[1]) for k, b in enumerate(rb)]
+        n = dc[0] * dc[0] + dc[1] * dc[1] + dc[2] * dc[2]
+        if best is None or n < best_n:
+            best, best_d, best_n = c, dc, n
+    return best, best_d
 
 
 def closest_rpy(R: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(rpy triple of R closest to the bounds ``B`` (6, 2), its rotational displacement (3,)).
     ``rpy - displacement`` is R moved onto its nearest bounds (modulo 2 pi)."""
+    fast = _closest_principal(np.asarray(R, dtype=float).tolist(), _rot_bounds(B))
+    if fast is not None:
+        return np.array(fast[0]), np.array(fast[1])
     r, p, y = matrix_to_rpy(R)
     cands = [np.array([r, p, y]), np.array([r + np.pi, np.pi - p, y + np.pi])]
     if abs(abs(p) - np.pi / 2) < 1e-6:  # gimbal lock: only yaw -/+ roll is defined (pitch = +-pi/2)
@@ -89,6 +123,10 @@ class TSR:
         # box lies inside (-pi/2, pi/2) (-inf when pitch is unbounded)
         dims = tuple(k for k in range(3) if np.isfinite(B[3 + k]).all())
         object.__setattr__(self, "_rot_dims", dims)
+        # the bounds as Python floats, for the scalar displacement: (lo, hi) per translation (+-inf kept)
+        # and per bounded rotation dimension (None where unbounded)
+        object.__setattr__(self, "_lin_bounds", tuple((float(B[k, 0]), float(B[k, 1])) for k in range(3)))
+        object.__setattr__(self, "_rot_bounds", _rot_bounds(B))
         object.__setattr__(self, "_pitch_inside", float(min(np.pi / 2 - B[4, 1], B[4, 0] + np.pi / 2))
                            if 1 in dims else -np.inf)
 
@@ -98,16 +136,25 @@ class TSR:
         return self._T0_w_inv @ T @ self._Tw_e_inv
 
     def displacement(self, T: np.ndarray) -> np.ndarray:
-        """6-vector from the TSR to pose ``T`` (0 on the dimensions where T is within bounds)."""
-        Tw = self.to_w(np.asarray(T, dtype=float))
-        d = np.zeros(6)
-        p = Tw[:3, 3]
-        B = self.Bw
-        d[:3] = np.where(p < B[:3, 0], p - B[:3, 0], np.where(p > B[:3, 1], p - B[:3, 1], 0.0))
-        if np.all(np.isinf(B[3:])):
-            return d
-        d[3:] = _best_rpy_displacement(Tw[:3, :3], B)
-        return d
+        """6-vector from the TSR to pose ``T`` (0 on the dimensions where T is within bounds).
+
+        Scalar code on Python floats (math, not numpy, per component: ~6x faster on one pose); the pitch
+        singularity takes :func:`closest_rpy`. Equal to it up to the order of a three-term sum that picks
+        between two equally near rpy triples."""
+        m = (self._T0_w_inv @ np.asarray(T, dtype=float) @ self._Tw_e_inv).tolist()
+        d = [0.0] * 6
+        for k, (lo, hi) in enumerate(self._lin_bounds):
+            v = m[k][3]
+            d[k] = v - lo if v < lo else (v - hi if v > hi else 0.0)
+        rb = self._rot_bounds
+        if rb == (None, None, None):
+            return np.array(d)
+        fast = _closest_principal(m, rb)
+        if fast is None:  # the pitch singularity
+            d[3:] = closest_rpy(np.array(m)[:3, :3], self.Bw)[1].tolist()
+            return np.array(d)
+        d[3:] = fast[1]
+        return np.array(d)
 
     def extended_to(self, T: np.ndarray, margin_m: float = 1e-4, margin_rad: float = 1e-3) -> "TSR":
         """The TSR with each bound that ``T`` lies beyond moved just past it (by the margin): the smallest
@@ -256,7 +303,7 @@ class TSR:
 
     def distance(self, T: np.ndarray) -> float:
         """Euclidean norm of the displacement (metres and radians together, as in the IJRR paper)."""
-        return float(np.linalg.norm(self.displacement(T)))
+        return math.sqrt(sum(x * x for x in self.displacement(T).tolist()))
 
     def contains(self, T: np.ndarray, tol: float = 1e-6) -> bool:
         return self.distance(T) <= tol
