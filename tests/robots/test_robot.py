@@ -2,7 +2,7 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from mocap_io.transforms import axis_angle_matrix, make_pose
+from mocap_io.transforms import axis_angle_matrix, make_pose, pose_from_pq
 from pipeline.errors import IKError
 from robots.collision import PyBulletArmChecker
 from robots.self_collision import self_collision_pairs
@@ -281,3 +281,18 @@ def test_a_frozen_robot_has_only_arm_and_gripper_joints_and_the_same_link_poses(
         j = movable.link_index[name]
         assert np.allclose(movable.link_pose(j), frozen.link_pose(j), atol=1e-6), name
     assert np.allclose(frozen.fk(q), movable.fk(q))
+
+
+def test_the_attached_object_follows_the_arm_configuration_by_configuration(pr2, rng):
+    """The tool pose is read without a second forward kinematics: it must be the pose of the configuration
+    just set, never of the one before (Pinocchio's FK as the reference)."""
+    obj = create_body(pr2.client, Body("obj", (box([0, 0, 0], [0.01, 0.01, 0.01]),), mass_kg=0.1), np.eye(4))
+    T_tool_obj = make_pose(np.eye(3), [0.0, 0.02, 0.05])
+    _, chk = _checker_with_box(pr2, [2.0, 2.0, 2.0], [0.01, 0.01, 0.01], obj, T_tool_obj)
+    L = pr2.limits
+    for q in rng.uniform(np.maximum(L.lower, -3.0), np.minimum(L.upper, 3.0), (30, len(L.lower))):
+        chk.set_configuration(q)
+        p, quat = pb.getBasePositionAndOrientation(obj, physicsClientId=pr2.client)
+        T = pr2.fk(q) @ T_tool_obj
+        assert np.allclose(p, T[:3, 3], atol=1e-6)
+        assert np.allclose(pose_from_pq(np.array(p), np.array(quat))[:3, :3], T[:3, :3], atol=1e-6)
