@@ -48,8 +48,10 @@ class ExplorationConfig:
     n_workers: int = 2  # at most this many processes (this one and n_workers - 1 helpers)
     # helpers start once the jobs left would take this process longer than this (s) at its last job's pace: a
     # spawned helper takes ~0.5-1 s to start (imports, its own scene), more than a cheap exploration (the
-    # cup's) lasts; a forked one (see _helper_context) ~0.1 s
+    # cup's) lasts; a forked one (see _helper_context) ~0.1 s, and pays on every built-in task (the cup's
+    # exploration 0.56 -> 0.47 s, insert_nut's 1.06 -> 0.85 s, hang_tire's 2.65 -> 2.25 s)
     helper_min_work_s: float = 1.5
+    fork_helper_min_work_s: float = 0.0
     max_resample: int = 50  # draws per accepted sample before giving up on the pose constraint
     reject_unreachable: bool = False  # drop samples the PR2 cannot hold (IK with the grasp); ~30x a check
 
@@ -377,8 +379,9 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
     """Run the jobs in this process and in up to ``cfg.n_workers - 1`` helper processes (a
     ``ProcessPoolExecutor`` whose initializer builds each helper's scene), each helper holding at most one
     job at a time, so that whoever is free takes the next one. The helpers start once the jobs left, at the
-    pace of this process's last job, would take more than ``cfg.helper_min_work_s`` (a helper's start-up,
-    ~0.5-1 s, costs more than it saves on a short exploration); this process keeps working while they
+    pace of this process's last job, would take more than ``cfg.helper_min_work_s`` (a spawned helper's
+    start-up, ~0.5-1 s, costs more than it saves on a short exploration; ``cfg.fork_helper_min_work_s`` for
+    a forked one); this process keeps working while they
     start. Each pose has its own seed, so who ran it does not matter. Returns the number of processes."""
     pool, inflight = None, set()
     n_helpers = max(0, cfg.n_workers - 1)
@@ -394,6 +397,8 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
                 raise LearningError(f"an exploration worker died with {done} of {len(jobs)} jobs done ({e})") from None
             done += 1
 
+    ctx = _helper_context()
+    min_work_s = cfg.fork_helper_min_work_s if ctx.get_start_method() == "fork" else cfg.helper_min_work_s
     try:
         _worker_init(task, cfg.reject_unreachable)
         t_last = time.perf_counter()
@@ -409,8 +414,8 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
                 # hang demonstration reaches its passage only at the end)
                 t_now = time.perf_counter()
                 last_s, t_last = t_now - t_last, t_now
-                if pool is None and n_helpers and last_s * (len(jobs) - done) > cfg.helper_min_work_s:
-                    pool = ProcessPoolExecutor(n_helpers, mp_context=_helper_context(),
+                if pool is None and n_helpers and last_s * (len(jobs) - done) > min_work_s:
+                    pool = ProcessPoolExecutor(n_helpers, mp_context=ctx,
                                                initializer=_worker_init, initargs=(task, cfg.reject_unreachable))
                 collect([f for f in list(inflight) if f.done()])
             else:
