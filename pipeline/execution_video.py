@@ -3,15 +3,16 @@
 While the physics runs, each step the video needs (one every ``physics_hz / fps`` steps) is recorded as a
 snapshot: the robot's movable joints and the object's pose, a few hundred bytes.
 Rendering (PyBullet's CPU ``ER_TINY_RENDERER``, ~0.1 s for a 640x480 frame and its inset) is the larger
-cost, so it does not run inside the physics loop: a helper process, started when the run starts, builds the
-same scene while the physics runs; at the end it renders the second half of the snapshots while this
-process renders the first. The frames are then written in order. Without a helper (it failed to start),
-this process renders every frame.
+cost, so it does not run inside the physics loop. A helper process, started with the recorder (forked where
+:func:`pipeline.processes.helper_context` allows, so it is ready within about a second), builds the same
+scene and renders batches of snapshots as the physics records them, on the machine's other core. At the
+end, the batches it has not begun come back, and what is left is split so that both processes finish
+together. The frames are then written in order. Without a helper (it failed to start), this process
+renders every frame.
 """
 from __future__ import annotations
 
 import logging
-import multiprocessing as mp
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +25,7 @@ from mocap_io.transforms import pose_from_pq, pq_from_pose
 from pipeline.bullet import pb
 from tasks import build_scene
 from tasks.render import project, render
+from .processes import helper_context
 from .video import VideoWriter, compose_frame, montage
 
 __all__ = ["Snapshot", "ExecutionRecorder", "render_snapshots"]
@@ -79,15 +81,18 @@ def _helper_render(snaps, size_wh, inset_wh, ghost_px) -> list[np.ndarray]:
 
 
 class ExecutionRecorder:
-    """Snapshots every ``frame_every`` physics steps; :meth:`finish` renders them (this process and a
-    helper) into ``out_dir/execution.mp4`` and, from ``n_keyframes`` frames spread over the run, first and
-    last included, ``out_dir/keyframes.png``, with the demonstrated path ``ghost_world`` (n, 3) drawn as a
-    ghost line."""
+    """Snapshots every ``frame_every`` physics steps, sent to the helper in batches of ``batch`` as they
+    come; :meth:`finish` renders the rest (this process and the helper) into ``out_dir/execution.mp4`` and,
+    from ``n_keyframes`` frames spread over the run, first and last included, ``out_dir/keyframes.png``,
+    with the demonstrated path ``ghost_world`` (n, 3) drawn as a ghost line."""
 
-    def __init__(self, task, cfg, out_dir: Path, ghost_world, helper: bool = True):
+    def __init__(self, task, cfg, out_dir: Path, ghost_world, helper: bool = True, batch: int = 4):
         self.task, self.cfg, self.out_dir = task, cfg, Path(out_dir)
         self.frame_every = max(1, int(round(cfg.physics_hz / cfg.fps)))
+        self.batch = max(1, int(batch))
         self.snaps: list[Snapshot] = []
+        self.sent: list[tuple[int, int, object]] = []  # (first, end, future) of each batch given to the helper
+        self.n_sent = 0
         self.n_frames = 0
         self.codec = None
         self.ghost_px = None
@@ -97,7 +102,7 @@ class ExecutionRecorder:
         self.pool = None
         if helper:
             try:
-                self.pool = ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"), initializer=_helper_init,
+                self.pool = ProcessPoolExecutor(1, mp_context=helper_context(), initializer=_helper_init,
                                                 initargs=(task,))
                 self._ready = self.pool.submit(_helper_ready)  # starts the helper now, while the physics runs
             except OSError as e:  # no process to spare: render here
@@ -112,6 +117,13 @@ class ExecutionRecorder:
         q = np.array([s[0] for s in pb.getJointStates(robot.body, idx, physicsClientId=c)])
         p, o = pb.getBasePositionAndOrientation(scene.moving, physicsClientId=c)
         self.snaps.append(Snapshot(t, str(phase), q, pose_from_pq(p, o)))
+        if self.pool is not None and len(self.snaps) - self.n_sent >= self.batch:
+            self._send(self.n_sent, len(self.snaps))
+
+    def _send(self, a: int, b: int) -> None:
+        size, inset = self.cfg.size_wh, self.cfg.inset_wh
+        self.sent.append((a, b, self.pool.submit(_helper_render, self.snaps[a:b], size, inset, self.ghost_px)))
+        self.n_sent = b
 
     def _render(self, scene, progress) -> list[np.ndarray]:
         size, inset = self.cfg.size_wh, self.cfg.inset_wh
@@ -119,19 +131,37 @@ class ExecutionRecorder:
         if self.pool is None:
             return render_snapshots(scene, self.task, snaps, size, inset, self.ghost_px,
                                     None if progress is None else (lambda k: progress(k, n)))
-        half = n // 2
-        fut = self.pool.submit(_helper_render, snaps[half:], size, inset, self.ghost_px)
-        # the helper renders as many at the same pace: count both
-        first = render_snapshots(scene, self.task, snaps[:half], size, inset, self.ghost_px,
-                                 None if progress is None else (lambda k: progress(min(n, 2 * k), n)))
-        try:
-            second = fut.result()
-        except Exception as e:  # the helper died: render its half here
-            log.warning("the rendering helper failed (%s): rendering its frames in this process", e)
-            second = render_snapshots(scene, self.task, snaps[half:], size, inset, self.ghost_px)
+        # the batches the helper has not begun come back; it keeps those it is rendering
+        kept = []
+        for a, b, f in self.sent:
+            if not f.cancel():
+                kept.append((a, b, f))
+        start = kept[-1][1] if kept else 0
+        busy = sum(b - a for a, b, f in kept if not f.done())
+        # this process takes the tail, the helper the rest after its batches in hand: both end together
+        mine = min(n - start, (n - start + busy + 1) // 2)
+        split = n - mine
+        if split > start:
+            kept.append((start, split, self.pool.submit(_helper_render, snaps[start:split], size, inset, self.ghost_px)))
+
+        log.debug("rendering: %d of %d frames done or in hand by the helper, %d more for it, %d here",
+                  start, n, split - start, mine)
+
+        def count(k: int) -> None:  # the frames the helper has finished and the ones rendered here
+            if progress is not None:
+                progress(min(n, sum(b - a for a, b, f in kept if f.done()) + k), n)
+
+        tail = render_snapshots(scene, self.task, snaps[split:], size, inset, self.ghost_px, count)
+        frames = []
+        for a, b, f in kept:
+            try:
+                frames += f.result()
+            except Exception as e:  # the helper died: render its part here
+                log.warning("the rendering helper failed (%s): rendering its frames in this process", e)
+                frames += render_snapshots(scene, self.task, snaps[a:b], size, inset, self.ghost_px)
         if progress is not None:
             progress(n, n)
-        return first + second
+        return frames + tail
 
     def finish(self, scene, progress=None) -> tuple[Path | None, Path | None]:
         """Render, write the video and the keyframe montage; returns (video, keyframes) paths.

@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import logging
 import math
-import multiprocessing as mp
-import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -29,6 +27,7 @@ from robots.kinematics import IKConfig
 from tasks import build_scene
 from tasks.scene import object_radius
 from .errors import LearningError
+from .processes import helper_context
 from .tsr import TSR, tsr_from_dict
 
 __all__ = ["ExplorationConfig", "PoseExploration", "ExplorationResult", "ExplorationScales", "QueryChecker",
@@ -48,7 +47,7 @@ class ExplorationConfig:
     n_workers: int = 2  # at most this many processes (this one and n_workers - 1 helpers)
     # helpers start once the jobs left would take this process longer than this (s) at its last job's pace: a
     # spawned helper takes ~0.5-1 s to start (imports, its own scene), more than a cheap exploration (the
-    # cup's) lasts; a forked one (see _helper_context) ~0.1 s, and pays on every built-in task (the cup's
+    # cup's) lasts; a forked one (:func:`pipeline.processes.helper_context`) ~0.1 s, and pays on every built-in task (the cup's
     # exploration 0.56 -> 0.47 s, insert_nut's 1.06 -> 0.85 s, hang_tire's 2.65 -> 2.25 s)
     helper_min_work_s: float = 1.5
     fork_helper_min_work_s: float = 0.0
@@ -364,17 +363,6 @@ def _worker_run(args):
     return out
 
 
-def _helper_context():
-    """The start method of the helpers: ``fork`` where the platform has it and this process runs no other
-    thread (a forked helper inherits the imports and starts in ~0.1 s instead of the ~1 s a spawned one
-    spends importing, measured on hang_tire's exploration: 4.4 s against 5.6 s; the same results), else
-    ``spawn`` (a fork beside running threads can inherit a lock some thread holds). Either way a helper
-    builds its own PyBullet client and scene in :func:`_worker_init`."""
-    if "fork" in mp.get_all_start_methods() and threading.active_count() == 1:
-        return mp.get_context("fork")
-    return mp.get_context("spawn")
-
-
 def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
     """Run the jobs in this process and in up to ``cfg.n_workers - 1`` helper processes (a
     ``ProcessPoolExecutor`` whose initializer builds each helper's scene), each helper holding at most one
@@ -397,7 +385,7 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
                 raise LearningError(f"an exploration worker died with {done} of {len(jobs)} jobs done ({e})") from None
             done += 1
 
-    ctx = _helper_context()
+    ctx = helper_context()
     min_work_s = cfg.fork_helper_min_work_s if ctx.get_start_method() == "fork" else cfg.helper_min_work_s
     try:
         _worker_init(task, cfg.reject_unreachable)

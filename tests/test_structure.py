@@ -12,7 +12,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: everything under it; "=name" is that module alone.
 LAYERS = {
     0: ("=pipeline", "pipeline._quiet", "pipeline.errors", "pipeline.paths", "mocap_io.atomic", "mocap_io.transforms",
-        "pipeline.tsr", "pipeline.sources", "pipeline.tables", "pipeline.convex", "pipeline.compliance"),
+        "pipeline.tsr", "pipeline.sources", "pipeline.tables", "pipeline.convex", "pipeline.compliance",
+        "pipeline.processes"),
     1: ("mocap_io", "pipeline.bullet"),
     2: ("robots",),
     3: ("tasks",),

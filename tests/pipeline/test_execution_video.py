@@ -53,3 +53,31 @@ def test_the_helper_renders_the_frames_this_process_would(tmp_path):
         pb.disconnect(c)
     assert rec2.n_frames == 6 and keys is not None and keys.is_file()
     assert len(read_video(video)) == 6
+
+
+def test_frames_sent_to_the_helper_while_recording_come_back_in_order(tmp_path):
+    """Batches go to the helper as the snapshots come; at the end those it has not begun come back and the
+    rest is split: the frames are still those this process would render, in order, however the work fell."""
+    task = get_task("remove_nut")
+    c = pb.connect(pb.DIRECT)
+    try:
+        scene = build_scene(task, c, with_robot=True, for_rendering=True, contact_breaking_threshold_m=None,
+                            freeze_held=True)
+        snaps = _snaps(scene, 11)
+        here = render_snapshots(scene, task, snaps, _Cfg.size_wh, _Cfg.inset_wh, None)
+        rec = ExecutionRecorder(task, _Cfg(), tmp_path, None, helper=True, batch=2)
+        rec._ready.result()
+        for s in snaps:
+            rec.snaps.append(s)
+            if len(rec.snaps) - rec.n_sent >= rec.batch:
+                rec._send(rec.n_sent, len(rec.snaps))
+            if len(rec.sent) == 1:
+                rec.sent[0][2].result()  # the first batch is done before the others are sent
+        assert len(rec.sent) == 5
+        seen = []
+        frames = rec._render(scene, lambda k, n: seen.append((k, n)))
+        rec.close()
+    finally:
+        pb.disconnect(c)
+    assert len(frames) == 11 and all(np.array_equal(a, b) for a, b in zip(here, frames))
+    assert seen[-1] == (11, 11) and all(k <= n for k, n in seen)

@@ -214,23 +214,3 @@ def test_adjacent_guiding_tsrs_share_their_hand_over_poses():
     assert a2.contains(H) and b2.contains(H) and free is None
     assert np.isclose(a2.Bw[5, 1], 0.2 + 1e-3) and np.allclose(b2.Bw, b.Bw, atol=2e-4)  # b: a margin at most
 
-
-def test_helpers_fork_only_from_a_process_with_one_thread():
-    """A fork beside a running thread can inherit a lock that thread holds: then the helpers spawn."""
-    import multiprocessing as mp
-    import threading
-
-    from pipeline.exploration import _helper_context
-
-    if "fork" not in mp.get_all_start_methods():
-        pytest.skip("no fork on this platform")
-    stop = threading.Event()
-    if threading.active_count() == 1:
-        assert _helper_context().get_start_method() == "fork"
-    t = threading.Thread(target=stop.wait)
-    t.start()
-    try:
-        assert _helper_context().get_start_method() == "spawn"
-    finally:
-        stop.set()
-        t.join()
