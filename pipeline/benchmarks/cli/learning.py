@@ -9,6 +9,7 @@ from pathlib import Path
 from mocap_io.atomic import atomic_write_text
 from pipeline.benchmarks.machine import machine_info
 from pipeline.benchmarks.learning import bench_segmentation, bench_task
+from pipeline.sources import git_commit
 from tasks import PAPER_TASKS
 
 
@@ -35,7 +36,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"tv_denoise {seg['tv_denoise_s'] * 1e3:.2f} ms vs dual QP {seg['baseline_dual_qp_lbfgsb_s'] * 1e3:.0f} ms "
           f"({seg['tv_speedup_vs_qp']:.0f}x){cvx}; fit_staircase k=5 {seg['fit_staircase_k5_s'] * 1e3:.0f} ms vs exhaustive "
           f"{seg['exhaustive_k5_s (extrapolated)']:.0f} s extrapolated ({seg['staircase_speedup_vs_exhaustive']:.0f}x)")
-    atomic_write_text(a.out, json.dumps({"seed": a.seed, "workers": a.workers, "machine": machine_info(),
+    atomic_write_text(a.out, json.dumps({"seed": a.seed, "workers": a.workers, "commit": git_commit(),
+                                         "machine": machine_info(),
                                          "tasks": rows, "segmentation": seg}, indent=1))
     print(f"wrote {a.out}")
     return 0
