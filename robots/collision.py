@@ -189,6 +189,20 @@ class PyBulletArmChecker:
                         d_obj = cp[8]
         return d_obj, d_arm
 
+    def object_clearance(self, q: np.ndarray, max_m: float) -> float:
+        """The attached object's distance (m) to the environment at q, capped at ``max_m``, without setting
+        the arm: the object is placed by the arm model's forward kinematics (Pinocchio, ~2 us against ~25 us
+        for a joint reset of the whole robot and the read of its tool link). The robot's joints stay where
+        they were, so a following query of the arm must set q (``clearances(..., set_q=True)``)."""
+        p, quat = pq_from_pose(self.robot.fk(q) @ self.T_tool_object)
+        pb.resetBasePositionAndOrientation(self.attached, p.tolist(), quat.tolist(), physicsClientId=self.client)
+        d = float(max_m)
+        for e in self.env_bodies:
+            for cp in pb.getClosestPoints(self.attached, e, max_m, physicsClientId=self.client):
+                if cp[8] < d:
+                    d = cp[8]
+        return d
+
     def _name(self, body: int, link: int) -> str:
         if body == self.robot.body:
             return f"{self.robot.name}/{self.robot.link_name.get(link, link)}"

@@ -16,7 +16,7 @@ from collections import defaultdict
 import numpy as np
 
 from .problem import PlanningProblem
-from .validation import motion_bounds
+from .validation import EdgeEnds, motion_bounds
 
 __all__ = ["PlanStats", "EdgeChecker"]
 
@@ -72,6 +72,8 @@ class EdgeChecker:
         self.stats = stats if stats is not None else PlanStats()
         self._clearance = getattr(problem.checker, "clearance", None)
         self._clearances = getattr(problem.checker, "clearances", None)
+        self._object_clearance = getattr(problem.checker, "object_clearance", None)
+        self._ends = EdgeEnds()  # consecutive edges share an end: its lever arms and Jacobian once
 
     def in_collision(self, q: np.ndarray) -> bool:
         with self.stats.timed("collision_check"):
@@ -85,7 +87,7 @@ class EdgeChecker:
     def motion_rates(self, q0: np.ndarray, q1: np.ndarray) -> tuple[float, float]:
         """(object, all) bounds (m per unit of the edge parameter) on the speed along the edge q0 -> q1 of
         the held object's points and of every moving point (:func:`validation.motion_bounds`)."""
-        return motion_bounds(self.problem, q0, q1)
+        return motion_bounds(self.problem, q0, q1, self._ends)
 
     def free(self, q0: np.ndarray, q1: np.ndarray) -> bool:
         """True when the edge q0 -> q1 is collision-free (q0 is assumed checked; q1 is checked)."""
@@ -121,11 +123,15 @@ class EdgeChecker:
                     return True
                 acc = 0.0
             cap = min(self.coarse, max(self.res, 2.0 * d_obj))
-            d_obj, _ = self._query2(q, cap, None, set_q=not full)  # a full check has just set q
+            if full or self._object_clearance is None:
+                d_obj, _ = self._query2(q, cap, None, set_q=not full)  # a full check has just set q
+                arm_at_q = True
+            else:  # the object alone, placed by the arm model: the robot's joints are not set
+                d_obj, arm_at_q = self._query_object(q, cap), False
             if d_obj < -self.strict_tol:
                 return False
             if d_arm < min(self.coarse, max(d_obj, floor) * M / M_obj):
-                _, d_arm = self._query2(q, None, self.coarse, set_q=False)
+                _, d_arm = self._query2(q, None, self.coarse, set_q=not arm_at_q)
                 if d_arm < -self.strict_tol:
                     return False
 
@@ -156,6 +162,10 @@ class EdgeChecker:
     def _query2(self, q, object_max_m, arm_max_m, set_q: bool) -> tuple[float, float]:
         with self.stats.timed("clearance_query"):
             return self._clearances(q, object_max_m, arm_max_m, set_q=set_q)
+
+    def _query_object(self, q: np.ndarray, max_m: float) -> float:
+        with self.stats.timed("clearance_query"):
+            return float(self._object_clearance(q, max_m))
 
     def _query(self, q: np.ndarray) -> float:
         with self.stats.timed("clearance_query"):

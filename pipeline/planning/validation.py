@@ -13,7 +13,7 @@ import numpy as np
 from mocap_io.transforms import rotation_angle
 from .problem import PlanningProblem, object_pose
 
-__all__ = ["lever_arms", "motion_bounds", "edge_steps", "ValidationReport", "validate_path"]
+__all__ = ["lever_arms", "motion_bounds", "EdgeEnd", "EdgeEnds", "edge_steps", "ValidationReport", "validate_path"]
 
 
 LINK_REACH_M = 0.10  # the gripper's points lie within this of the tool frame, beyond the joint-tool distance
@@ -31,7 +31,7 @@ def lever_arms(problem: PlanningProblem, q: np.ndarray) -> np.ndarray:
     return np.maximum(r_obj, r_link)
 
 
-def motion_bounds(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray) -> tuple[float, float]:
+def motion_bounds(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray, ends=None) -> tuple[float, float]:
     """(object, all) upper bounds (m per unit of the edge parameter) on the speed along the straight joint
     edge q0 -> q1 of the held object's points and of every moving point (object, gripper within
     :data:`LINK_REACH_M` of the tool). Each is the smaller of
@@ -41,10 +41,15 @@ def motion_bounds(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray) -> t
     - the two-ended Jacobian bound: the speed at either end (|J_v d| + |J_w d| rho) plus K, a bound on the
       change of that speed along the edge (sum_i sum_j>=i |dq_i| |dq_j| r), so the speed anywhere is at
       most (speed(0) + speed(1) + K) / 2. It is much tighter on the short steps inside a passage.
+
+    ``ends(q) -> EdgeEnd`` gives each end's lever arms and Jacobian (:class:`EdgeEnds` keeps the last few,
+    for a planner whose consecutive edges share an end); default: computed here.
     """
+    end = _edge_end if ends is None else ends
     d = np.asarray(q1, dtype=float) - np.asarray(q0, dtype=float)
     dq = np.abs(d)
-    r = np.maximum(lever_arms(problem, q0), lever_arms(problem, q1))
+    e0, e1 = end(problem, q0), end(problem, q1)
+    r = np.maximum(e0.lever_arms, e1.lever_arms)
     r = r + np.sum(dq * r)  # joints upstream move the downstream axes while the edge is traversed
     m_lever = float(np.sum(dq * r))
     if m_lever <= 4e-4:  # a short edge: the Jacobians would cost more than they save
@@ -52,8 +57,8 @@ def motion_bounds(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray) -> t
     p = problem.T_tool_object[:3, 3]
     rho = max(problem.object_radius_m, float(np.linalg.norm(p)) + LINK_REACH_M)
     speeds, speeds_obj = [], []
-    for qe in (q0, q1):
-        J, _ = problem.robot.jacobian(qe, p)
+    for e in (e0, e1):
+        J = e.jacobian()
         v, w = float(np.linalg.norm(J[:3] @ d)), float(np.linalg.norm(J[3:] @ d))
         speeds.append(v + w * rho)
         speeds_obj.append(v + w * problem.object_radius_m)
@@ -61,6 +66,46 @@ def motion_bounds(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray) -> t
     K = float(np.sum(dq * cum * r) * 2.0)
     m_all = min(m_lever, 0.5 * (speeds[0] + speeds[1] + K))
     return min(m_all, 0.5 * (speeds_obj[0] + speeds_obj[1] + K)), m_all
+
+
+class EdgeEnd:
+    """One end of an edge for :func:`motion_bounds`: the lever arms at q, and the Jacobian of the held
+    object's origin at q, computed when first asked."""
+
+    __slots__ = ("problem", "q", "lever_arms", "_J")
+
+    def __init__(self, problem: PlanningProblem, q: np.ndarray):
+        self.problem, self.q = problem, np.asarray(q, dtype=float)
+        self.lever_arms = lever_arms(problem, self.q)
+        self._J = None
+
+    def jacobian(self) -> np.ndarray:
+        if self._J is None:
+            self._J = self.problem.robot.jacobian(self.q, self.problem.T_tool_object[:3, 3])[0]
+        return self._J
+
+
+def _edge_end(problem: PlanningProblem, q: np.ndarray) -> EdgeEnd:
+    return EdgeEnd(problem, q)
+
+
+class EdgeEnds:
+    """The last ``size`` edge ends by configuration (their bytes): a planner's extension checks edges
+    q_k -> q_k+1 -> q_k+2 ..., each end twice. The same values as computing them each time."""
+
+    def __init__(self, size: int = 4):
+        self.size = size
+        self._ends: dict = {}
+
+    def __call__(self, problem: PlanningProblem, q: np.ndarray) -> EdgeEnd:
+        q = np.asarray(q, dtype=float)
+        key = q.tobytes()
+        e = self._ends.get(key)
+        if e is None or e.problem is not problem:
+            if len(self._ends) >= self.size:
+                self._ends.pop(next(iter(self._ends)))
+            e = self._ends[key] = EdgeEnd(problem, q)
+        return e
 
 
 def edge_steps(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray, resolution_m: float) -> int:

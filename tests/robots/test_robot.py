@@ -296,3 +296,21 @@ def test_the_attached_object_follows_the_arm_configuration_by_configuration(pr2,
         T = pr2.fk(q) @ T_tool_obj
         assert np.allclose(p, T[:3, 3], atol=1e-6)
         assert np.allclose(pose_from_pq(np.array(p), np.array(quat))[:3, :3], T[:3, :3], atol=1e-6)
+
+
+
+def test_the_object_alone_is_as_far_from_the_scene_as_with_the_arm_set(pr2, rng):
+    """``object_clearance`` places the object by the arm model, without a joint reset: the same distance as
+    the full query, whatever configuration the robot was left in."""
+    q = np.array([-0.4, 0.2, -1.4, -1.2, 0.0, -0.6, 0.0])
+    T_tool = pr2.fk(q)
+    obj = create_body(pr2.client, Body("obj", (box([0, 0, 0], [0.01, 0.01, 0.01]),), mass_kg=0.1), T_tool)
+    T_tool_obj = make_pose(np.eye(3), [0.0, 0.0, 0.0])
+    wall_c = T_tool[:3, 3] + [0.0, 0.0, -0.12]  # a slab under the object
+    _, chk = _checker_with_box(pr2, wall_c, [0.3, 0.3, 0.005], obj, T_tool_obj)
+    for dq in rng.normal(0.0, 0.05, (20, 7)):
+        qi = q + dq
+        full = chk.clearances(qi, 0.3, None)[0]
+        chk.set_configuration(q - dq)  # leave the arm elsewhere
+        alone = chk.object_clearance(qi, 0.3)
+        assert 0.0 < full < 0.3 and abs(alone - full) < 1e-6

@@ -93,6 +93,21 @@ def test_edge_checker_bounds_the_speed_of_every_point():
         assert np.linalg.norm(np.diff(ball, axis=0), axis=2).max() * (len(s) - 1) <= M_obj * 1.001
 
 
+
+def test_edge_ends_kept_between_edges_give_the_bounds_computed_afresh():
+    """The edge checker keeps the last edge ends' lever arms and Jacobians: consecutive edges of an extension
+    share an end. The bounds are those computed from scratch, also when ends come back after eviction."""
+    from pipeline.planning.validation import motion_bounds
+
+    prob = problem(np.zeros(3), np.zeros(3))
+    ec = EdgeChecker(prob)
+    rng = np.random.default_rng(4)
+    Q = [rng.uniform(-1.5, 1.5, 3)]
+    for _ in range(30):
+        Q.append(Q[-1] + rng.uniform(-0.3, 0.3, 3) * rng.choice([1e-3, 1.0]))  # short and long edges
+    for k in list(range(len(Q) - 1)) + [3, 0, 7]:
+        assert ec.motion_rates(Q[k], Q[k + 1]) == motion_bounds(prob, Q[k], Q[k + 1])
+
 def test_continuous_joints_are_compared_the_short_way():
     arm = PlanarArm()
     arm.continuous = np.array([False, False, True])
