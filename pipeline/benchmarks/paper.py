@@ -170,9 +170,14 @@ def _worker_trial(task_name: str, method: str, seed: int, timeout_s: float, lear
 
 
 #: worker settings: Dask's statistical profiler samples the worker threads' stacks every 10 ms, which
-#: slowed these pure-Python trials by about 1.5x (measured against a multiprocessing pool in one run)
+#: slowed these pure-Python trials by about 1.5x (measured against a multiprocessing pool in one run); the
+#: event loop's health tick (every 20 ms) and the memory and system monitors (100 and 500 ms) wake the
+#: worker's event loop beside the trial's thread: at 1 s, 1 s and 5 s insert_nut's median over 30 seeds in
+#: one worker went from 0.279 to 0.257 s (0.226 s in a plain process, the same paths)
 WORKER_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.worker.profile.interval": "10s",
-                 "distributed.worker.profile.cycle": "100s"}
+                 "distributed.worker.profile.cycle": "100s", "distributed.admin.tick.interval": "1s",
+                 "distributed.admin.tick.limit": "30s", "distributed.worker.memory.monitor-interval": "1s",
+                 "distributed.admin.system-monitor.interval": "5s"}
 
 
 def _cluster(scheduler: str | None, workers: int | None):
