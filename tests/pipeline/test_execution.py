@@ -201,13 +201,14 @@ def insert_nut_trajectory():
 
 
 def test_compliance_takes_up_a_model_error_that_a_stiff_arm_cannot(insert_nut_trajectory):
-    """The hub 1 mm off its model, sideways to the stud (more than the nut's 0.95 mm clearance): the stiff
-    arm fails, the compliant one puts the nut on the stud, with the goal measured where the hub really is."""
+    """The hub 1.5 mm off its model, sideways to the stud (more than the nut's 0.95 mm clearance): the stiff
+    arm fails, the compliant one puts the nut on the stud, with the goal measured where the hub really is.
+    (At 1 mm, the stiff arm's own give gets the nut of this plan on.)"""
     from pipeline.compliance import ComplianceConfig
     from pipeline.execution import ExecConfig, execute
 
     task, traj = insert_nut_trajectory
-    E = tuple(map(tuple, np.array([[1, 0, 0, 0.0], [0, 1, 0, 0.001], [0, 0, 1, 0], [0, 0, 0, 1.0]])))
+    E = tuple(map(tuple, np.array([[1, 0, 0, 0.0015], [0, 1, 0, 0.0], [0, 0, 1, 0], [0, 0, 0, 1.0]])))
     stiff = execute(task, traj, ExecConfig(video=False, T_refbody_error=E, compliance=ComplianceConfig(enabled=False)))
     soft = execute(task, traj, ExecConfig(video=False, T_refbody_error=E))
     assert not stiff.success

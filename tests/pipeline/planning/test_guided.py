@@ -64,6 +64,38 @@ def test_shortcut_keeps_the_constraint_and_shortens():
     assert band.distance(mid) > 1e-3 and len(short) > 2
 
 
+
+@pytest.mark.parametrize("task_space", [False, True])
+def test_a_shortcut_checked_after_its_extension_is_the_one_checked_on_the_way(task_space):
+    """Shortcut detours are extended with every edge taken as free and checked afterwards: across the slot
+    wall and beside it, in joint and task space, the same detour (or none) as the extension that checks
+    each edge as it goes."""
+    from mocap_io.transforms import make_pose
+    from pipeline.planning.guided import _extend_to, _shortcut_detour
+    from pipeline.planning.projection import project
+
+    prob = problem(np.zeros(3), np.zeros(3))
+    edges = EdgeChecker(prob)
+    cfg = CBiRRTConfig(step_rad=0.05)
+    rng = np.random.default_rng(3)
+    outcomes = set()
+    def reach(xy, q_seed):
+        t = TSR(make_pose(None, [xy[0], xy[1], 0.0]), np.eye(4), np.array([[0, 0]] * 3 + [[-np.inf, np.inf]] * 3))
+        return project(prob, q_seed, [t])
+
+    for _ in range(60):
+        qa = reach((rng.uniform(0.8, 1.15), rng.uniform(-0.2, 0.2)), rng.uniform(-0.5, 0.5, 3))
+        qb = None if qa is None else reach((rng.uniform(0.8, 1.15), rng.uniform(-0.2, 0.2)), qa)
+        if qb is None or prob.checker.in_collision(qa) or prob.checker.in_collision(qb):
+            continue
+        eager = _extend_to(prob, edges, qa, qb, (), cfg, task_space)
+        lazy = _shortcut_detour(prob, edges, qa, qb, float("inf"), (), cfg, task_space)
+        assert (eager is None) == (lazy is None)
+        if eager is not None:
+            assert len(eager) == len(lazy) and all(np.array_equal(a, b) for a, b in zip(eager, lazy))
+        outcomes.add(eager is None)
+    assert outcomes == {True, False}  # some detours are blocked by the wall, some are not
+
 def test_edge_checker_bounds_the_speed_of_every_point():
     prob = problem(np.zeros(3), np.zeros(3))
     ec = EdgeChecker(prob)
