@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -121,9 +122,21 @@ class ExecutionRecorder:
             self._send(self.n_sent, len(self.snaps))
 
     def _send(self, a: int, b: int) -> None:
-        size, inset = self.cfg.size_wh, self.cfg.inset_wh
-        self.sent.append((a, b, self.pool.submit(_helper_render, self.snaps[a:b], size, inset, self.ghost_px)))
-        self.n_sent = b
+        fut = None if self.pool is None else self._submit(a, b)
+        if fut is not None:
+            self.sent.append((a, b, fut))
+            self.n_sent = b
+
+    def _submit(self, a: int, b: int):
+        """The helper's future for snapshots a:b, or None when the helper is gone (then this process renders
+        every frame)."""
+        try:
+            return self.pool.submit(_helper_render, self.snaps[a:b], self.cfg.size_wh, self.cfg.inset_wh,
+                                    self.ghost_px)
+        except (BrokenProcessPool, RuntimeError) as e:
+            log.warning("the rendering helper is gone (%s): rendering in this process", e)
+            self.close()
+            return None
 
     def _render(self, scene, progress) -> list[np.ndarray]:
         size, inset = self.cfg.size_wh, self.cfg.inset_wh
@@ -142,7 +155,10 @@ class ExecutionRecorder:
         mine = min(n - start, (n - start + busy + 1) // 2)
         split = n - mine
         if split > start:
-            kept.append((start, split, self.pool.submit(_helper_render, snaps[start:split], size, inset, self.ghost_px)))
+            fut = self._submit(start, split)
+            if fut is None:  # the helper is gone: its share is rendered here
+                return self._render(scene, progress)
+            kept.append((start, split, fut))
 
         log.debug("rendering: %d of %d frames done or in hand by the helper, %d more for it, %d here",
                   start, n, split - start, mine)

@@ -81,3 +81,37 @@ def test_frames_sent_to_the_helper_while_recording_come_back_in_order(tmp_path):
         pb.disconnect(c)
     assert len(frames) == 11 and all(np.array_equal(a, b) for a, b in zip(here, frames))
     assert seen[-1] == (11, 11) and all(k <= n for k, n in seen)
+
+
+def test_a_helper_killed_while_recording_leaves_every_frame_in_order(tmp_path):
+    """The helper dies (SIGKILL) after its first batch: sending to it fails from then on, and every frame is
+    rendered here, those this process would render, in order."""
+    import os
+    import signal
+    import time
+
+    task = get_task("remove_nut")
+    c = pb.connect(pb.DIRECT)
+    try:
+        scene = build_scene(task, c, with_robot=True, for_rendering=True, contact_breaking_threshold_m=None,
+                            freeze_held=True)
+        snaps = _snaps(scene, 7)
+        here = render_snapshots(scene, task, snaps, _Cfg.size_wh, _Cfg.inset_wh, None)
+        rec = ExecutionRecorder(task, _Cfg(), tmp_path, None, helper=True, batch=2)
+        rec._ready.result()
+        for k, s in enumerate(snaps):
+            rec.snaps.append(s)
+            if len(rec.snaps) - rec.n_sent >= rec.batch:
+                rec._send(rec.n_sent, len(rec.snaps))
+            if k == 2:
+                rec.sent[0][2].result()
+                for pid in list(rec.pool._processes):
+                    os.kill(pid, signal.SIGKILL)
+                t_end = time.monotonic() + 20
+                while not rec.pool._broken and time.monotonic() < t_end:  # until the pool knows
+                    time.sleep(0.01)
+        frames = rec._render(scene, None)
+        rec.close()
+    finally:
+        pb.disconnect(c)
+    assert len(frames) == 7 and all(np.array_equal(a, b) for a, b in zip(here, frames))
