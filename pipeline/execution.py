@@ -63,8 +63,9 @@ class ExecConfig:
     max_penetration_m: float = 0.0003  # anywhere, in any phase: a deeper run is never a success
     # jam: while the arm moves, the object in contact with the scene (summed normal force over
     # jam_contact_n) and held back from where the commanded arm would put it by more than jam_lag_m, or a
-    # joint behind its command by more than jam_tracking_rad, or the arm itself touching the scene, for
-    # jam_time_s; the arm then backs off and the run fails. A brushing contact presses hard but does not
+    # joint behind its command by more than jam_tracking_rad, for jam_time_s, or at once the arm itself
+    # touching the scene (a run whose arm touches the scene fails in any case, so it stops there); the arm
+    # then backs off and the run fails. A brushing contact presses hard but does not
     # hold the object back: nominal
     # runs of the eight tasks (seed 0) reach 71 N (remove_nut) with the object within 0.1 mm of its
     # commanded pose and 0.003 rad of tracking error
@@ -399,10 +400,6 @@ def _jam_reason(task, mon: "_Monitor", rig: _Rig, cfg: ExecConfig, jam_steps: in
     if jam_steps < max(1, int(round(cfg.jam_time_s * cfg.physics_hz))):
         return ""
     left_mm = _mm_from_goal(task, rig)
-    if mon.arm_touching:
-        link, body = mon.last_arm_pair
-        return (f"the arm's {link} met the {body} {left_mm:.0f} mm before the goal, with {mon.last_arm_force:.0f} N "
-                f"of contact force, for {cfg.jam_time_s:.2f} s: the arm stopped")
     if mon.last_lag > cfg.jam_lag_m:
         return (f"the {task.moving.name} met the {task.reference.name} {left_mm:.0f} mm before the goal with "
                 f"{mon.last_force:.0f} N of contact force, held {1000 * mon.last_lag:.1f} mm back from where the "
@@ -478,9 +475,13 @@ def _n_steps(task, traj: Trajectory, cfg: ExecConfig) -> int:
 def _check_jam(task, cfg: ExecConfig, rig: _Rig, mon: "_Monitor", jam_steps: int) -> tuple[str, int]:
     """(the jam's reason or "", the updated count of consecutive steps over a jam threshold)."""
     held_back = mon.last_force > cfg.jam_contact_n and mon.last_lag > cfg.jam_lag_m
-    over = held_back or mon.last_track > cfg.jam_tracking_rad or mon.arm_touching
+    over = held_back or mon.last_track > cfg.jam_tracking_rad
     jam_steps = jam_steps + 1 if over else 0
     jam = _jam_reason(task, mon, rig, cfg, jam_steps)
+    if not jam and mon.arm_touching:
+        link, body = mon.last_arm_pair
+        jam = (f"the arm's {link} met the {body} {_mm_from_goal(task, rig):.0f} mm before the goal, with "
+               f"{mon.last_arm_force:.0f} N of contact force: the arm stopped")
     if not jam and mon.last_pen > cfg.jam_penetration_m:
         jam = _pressed_in(task, mon, rig, cfg)
     return jam, jam_steps
