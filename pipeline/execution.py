@@ -65,9 +65,8 @@ class ExecConfig:
     # jam_contact_n) and held back from where the commanded arm would put it by more than jam_lag_m, or a
     # joint behind its command by more than jam_tracking_rad, for jam_time_s, or at once the arm itself
     # touching the scene (a run whose arm touches the scene fails in any case, so it stops there); the arm
-    # then backs off and the run fails. A brushing contact presses hard but does not
-    # hold the object back: nominal
-    # runs of the eight tasks (seed 0) reach 71 N (remove_nut) with the object within 0.1 mm of its
+    # then backs off and the run fails. A brushing contact presses hard but does not hold the object back:
+    # nominal runs of the eight tasks (seed 0) reach 71 N (remove_nut) with the object within 0.1 mm of its
     # commanded pose and 0.003 rad of tracking error
     jam_contact_n: float = 5.0
     jam_lag_m: float = 0.002
@@ -584,11 +583,6 @@ def _comply(rig: _Rig, adm: Admittance, q_cmd, qd_cmd, wrench, dt: float, update
     if update:
         adm.update(wrench[0], wrench[1], J[:3] @ qd_cmd, dt)
     return q_cmd + adm.joint_offset(J) if adm.active else q_cmd
-
-
-def _arm_positions(rig: _Rig) -> np.ndarray:
-    robot = rig.scene.robot
-    return np.array([s[0] for s in pb.getJointStates(robot.body, robot.arm_joints, physicsClientId=robot.client)])
 
 
 def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Path | None = None,

@@ -117,12 +117,16 @@ class ExecutionRecorder:
         idx = list(robot.arm_joints) + list(robot.gripper_joints)
         q = np.array([s[0] for s in pb.getJointStates(robot.body, idx, physicsClientId=c)])
         p, o = pb.getBasePositionAndOrientation(scene.moving, physicsClientId=c)
-        self.snaps.append(Snapshot(t, str(phase), q, pose_from_pq(p, o)))
+        self.add(Snapshot(t, str(phase), q, pose_from_pq(p, o)))
+
+    def add(self, snap: Snapshot) -> None:
+        """Keep ``snap`` for the video; a full batch of unsent snapshots goes to the helper."""
+        self.snaps.append(snap)
         if self.pool is not None and len(self.snaps) - self.n_sent >= self.batch:
             self._send(self.n_sent, len(self.snaps))
 
     def _send(self, a: int, b: int) -> None:
-        fut = None if self.pool is None else self._submit(a, b)
+        fut = self._submit(a, b)
         if fut is not None:
             self.sent.append((a, b, fut))
             self.n_sent = b

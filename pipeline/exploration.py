@@ -47,8 +47,8 @@ class ExplorationConfig:
     n_workers: int = 2  # at most this many processes (this one and n_workers - 1 helpers)
     # helpers start once the jobs left would take this process longer than this (s) at its last job's pace: a
     # spawned helper takes ~0.5-1 s to start (imports, its own scene), more than a cheap exploration (the
-    # cup's) lasts; a forked one (:func:`pipeline.processes.helper_context`) ~0.1 s, and pays on every built-in task (the cup's
-    # exploration 0.56 -> 0.47 s, insert_nut's 1.06 -> 0.85 s, hang_tire's 2.65 -> 2.25 s)
+    # cup's) lasts; a forked one (pipeline.processes.helper_context) ~0.1 s, and pays on every built-in
+    # task (the cup's exploration 0.56 -> 0.47 s, insert_nut's 1.06 -> 0.85 s, hang_tire's 2.65 -> 2.25 s)
     helper_min_work_s: float = 1.5
     fork_helper_min_work_s: float = 0.0
     max_resample: int = 50  # draws per accepted sample before giving up on the pose constraint

@@ -26,17 +26,13 @@ def angle_interval_displacement(a: float, lo: float, hi: float) -> float:
     """Signed distance of angle ``a`` (mod 2 pi) from [lo, hi]: 0 inside, < 0 below lo, > 0 above hi."""
     if not (np.isfinite(lo) and np.isfinite(hi)) or hi - lo >= TWO_PI:
         return 0.0
-    ap = lo + ((a - lo) % TWO_PI)  # in [lo, lo + 2 pi)
-    if ap <= hi:
-        return 0.0
-    above, below = ap - hi, lo + TWO_PI - ap
-    return above if above <= below else -below
+    return _interval_displacement(a, lo, hi)
 
 
 def _interval_displacement(a: float, lo: float, hi: float) -> float:
-    """:func:`angle_interval_displacement` for finite bounds less than a turn apart, on Python floats (the
+    """:func:`angle_interval_displacement` for finite bounds less than a turn apart, without the checks (the
     scalar path of :meth:`TSR.displacement`, which the planner calls ~10^5 times a plan)."""
-    ap = lo + ((a - lo) % TWO_PI)
+    ap = lo + ((a - lo) % TWO_PI)  # in [lo, lo + 2 pi)
     if ap <= hi:
         return 0.0
     above, below = ap - hi, lo + TWO_PI - ap

@@ -176,17 +176,13 @@ class PyBulletArmChecker:
         if set_q:
             self.set_configuration(q)
         c, body, arm = self.client, self.robot.body, self.arm_links
-        d_obj = np.inf if object_max_m is None or self.attached is None else float(object_max_m)
         d_arm = np.inf if arm_max_m is None else float(arm_max_m)
-        for e in self.env_bodies:
-            if arm_max_m is not None:
+        if arm_max_m is not None:
+            for e in self.env_bodies:
                 for cp in pb.getClosestPoints(body, e, arm_max_m, physicsClientId=c):
                     if cp[3] in arm and cp[8] < d_arm:
                         d_arm = cp[8]
-            if object_max_m is not None and self.attached is not None:
-                for cp in pb.getClosestPoints(self.attached, e, object_max_m, physicsClientId=c):
-                    if cp[8] < d_obj:
-                        d_obj = cp[8]
+        d_obj = np.inf if object_max_m is None or self.attached is None else self._object_distance(float(object_max_m))
         return d_obj, d_arm
 
     def object_clearance(self, q: np.ndarray, max_m: float) -> float:
@@ -196,7 +192,11 @@ class PyBulletArmChecker:
         they were, so a following query of the arm must set q (``clearances(..., set_q=True)``)."""
         p, quat = pq_from_pose(self.robot.fk(q) @ self.T_tool_object)
         pb.resetBasePositionAndOrientation(self.attached, p.tolist(), quat.tolist(), physicsClientId=self.client)
-        d = float(max_m)
+        return self._object_distance(float(max_m))
+
+    def _object_distance(self, max_m: float) -> float:
+        """The attached object's distance (m) to the environment where it is now, capped at ``max_m``."""
+        d = max_m
         for e in self.env_bodies:
             for cp in pb.getClosestPoints(self.attached, e, max_m, physicsClientId=self.client):
                 if cp[8] < d:

@@ -45,7 +45,7 @@ def motion_bounds(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray, ends
     ``ends(q) -> EdgeEnd`` gives each end's lever arms and Jacobian (:class:`EdgeEnds` keeps the last few,
     for a planner whose consecutive edges share an end); default: computed here.
     """
-    end = _edge_end if ends is None else ends
+    end = EdgeEnd if ends is None else ends
     d = np.asarray(q1, dtype=float) - np.asarray(q0, dtype=float)
     dq = np.abs(d)
     e0, e1 = end(problem, q0), end(problem, q1)
@@ -83,10 +83,6 @@ class EdgeEnd:
         if self._J is None:
             self._J = self.problem.robot.jacobian(self.q, self.problem.T_tool_object[:3, 3])[0]
         return self._J
-
-
-def _edge_end(problem: PlanningProblem, q: np.ndarray) -> EdgeEnd:
-    return EdgeEnd(problem, q)
 
 
 class EdgeEnds:
