@@ -16,8 +16,9 @@ setup(
     packages=find_packages(include=["pipeline", "pipeline.*", "robots", "robots.*", "tasks", "tasks.*", "mocap_io"]),
     package_data={
         "tasks": ["*/task.toml", "*/demo.csv", "*/demo_truth.json", "models/*.obj", "examples/*/*"],
-        "robots": ["data/*.json"],
+        "robots": ["*.toml", "data/*.json", "data/*.npz"],
         "pipeline.benchmarks": ["data/*.json"],
+        "pipeline.cli.templates": ["*.toml"],
     },
     include_package_data=True,
     install_requires=[

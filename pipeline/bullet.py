@@ -7,7 +7,19 @@ from __future__ import annotations
 
 from ._quiet import fd_silenced
 
-__all__ = ["pb"]
+__all__ = ["pb", "closest_distance"]
 
 with fd_silenced(2):
     import pybullet as pb
+
+
+def closest_distance(body: int, others, max_m: float, client: int) -> float:
+    """The smallest distance (m) from ``body`` to any of the bodies ``others`` where they stand now, capped
+    at ``max_m`` (<= 0 when touching or penetrating). ``getClosestPoints`` ignores collision filters, so
+    ``others`` names the bodies that count."""
+    d = max_m
+    for e in others:
+        for cp in pb.getClosestPoints(body, e, max_m, physicsClientId=client):
+            if cp[8] < d:
+                d = cp[8]
+    return d

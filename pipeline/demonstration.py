@@ -58,13 +58,14 @@ class FilterConfig:
 class AlignConfig:
     """Trimming and resampling of the aligned demonstration."""
 
-    n_poses: int = 200
+    n_poses: int = 200  # poses of the aligned demonstration, evenly spaced in time
+    # the object is idle (trimmed off the start and the end) below both speeds
     idle_speed_m_s: float = 0.004
     idle_ang_speed_rad_s: float = 0.05
-    idle_margin_s: float = 0.25
+    idle_margin_s: float = 0.25  # idle time kept before the motion starts and after it ends
     idle_window_s: float = 0.3  # speeds for idle detection are taken over this window (tremor averages out)
-    min_duration_s: float = 0.5
-    min_frames: int = 20
+    min_duration_s: float = 0.5  # a shorter motion is refused
+    min_frames: int = 20  # a motion with fewer tracked frames is refused
 
 
 @dataclass(frozen=True)

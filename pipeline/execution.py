@@ -68,10 +68,10 @@ class ExecConfig:
     # then backs off and the run fails. A brushing contact presses hard but does not hold the object back:
     # nominal runs of the eight tasks (seed 0) reach 71 N (remove_nut) with the object within 0.1 mm of its
     # commanded pose and 0.003 rad of tracking error
-    jam_contact_n: float = 5.0
-    jam_lag_m: float = 0.002
-    jam_time_s: float = 0.05
-    jam_tracking_rad: float = 0.05
+    jam_contact_n: float = 5.0  # summed normal force on the object that counts as pressed
+    jam_lag_m: float = 0.002  # the object this far behind where the commanded arm would put it
+    jam_time_s: float = 0.05  # ... for this long
+    jam_tracking_rad: float = 0.05  # or a joint this far behind its command, as long
     # ... or at once, the object pressed deeper than this into the scene while the arm moves (successful runs
     # of the fault benchmark stay within 0.15 mm; a run past max_penetration_m fails in any case)
     jam_penetration_m: float = 0.0002

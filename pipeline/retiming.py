@@ -45,18 +45,17 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class RetimeConfig:
-    """Limits: velocity = ``velocity_scale`` x the URDF's; acceleration ``accel_rad_s2`` and jerk
-    ``jerk_rad_s3`` per joint (scalars for every joint). ``densify_rad``: linear spacing of the path before
-    the toppra spline. ``sample_hz``: the check's and the execution's sampling rate."""
+    """The retimer and its limits; the acceleration and jerk limits are one scalar for every joint, unless the
+    robot file gives its own acceleration limits."""
 
     retimer: Retimer = Retimer.TOPPRA
-    velocity_scale: float = 0.5
-    accel_rad_s2: float = 1.5
-    jerk_rad_s3: float = 15.0
-    densify_rad: float = 0.01
-    gridpoints: int = 400
-    sample_hz: float = 1000.0
-    max_refinements: int = 3
+    velocity_scale: float = 0.5  # velocity limit = this x the URDF's
+    accel_rad_s2: float = 1.5  # acceleration limit per joint
+    jerk_rad_s3: float = 15.0  # jerk limit per joint (ruckig)
+    densify_rad: float = 0.01  # linear spacing of the path before the toppra spline
+    gridpoints: int = 400  # toppra's grid, besides the spline's knots and their midpoints
+    sample_hz: float = 1000.0  # the check's and the execution's sampling rate
+    max_refinements: int = 3  # times the path is densified 4x when the spline leaves the validated corridor
 
 
 @dataclass(frozen=True)

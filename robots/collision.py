@@ -13,7 +13,7 @@ from typing import Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
-from pipeline.bullet import pb
+from pipeline.bullet import closest_distance, pb
 from mocap_io.transforms import pq_from_pose
 from .robot import Robot
 from .self_collision import MeshConfirmer, arm_links, collision_links, self_collision_pairs
@@ -196,12 +196,7 @@ class PyBulletArmChecker:
 
     def _object_distance(self, max_m: float) -> float:
         """The attached object's distance (m) to the environment where it is now, capped at ``max_m``."""
-        d = max_m
-        for e in self.env_bodies:
-            for cp in pb.getClosestPoints(self.attached, e, max_m, physicsClientId=self.client):
-                if cp[8] < d:
-                    d = cp[8]
-        return d
+        return closest_distance(self.attached, self.env_bodies, max_m, self.client)
 
     def _name(self, body: int, link: int) -> str:
         if body == self.robot.body:

@@ -85,9 +85,9 @@ class HubDims:
 class LugNutDims:
     """Open-ended hex lug nut (19 mm across flats) with a smooth bore 1 mm radial clearance over M12."""
 
-    across_flats: float = 0.019
-    height: float = 0.026
-    bore_radius: float = 0.007
+    across_flats: float = 0.019  # m, the hexagon's width between opposite flats
+    height: float = 0.026  # m, along the bore
+    bore_radius: float = 0.007  # m, the polygonal bore's inscribed radius
     bore_sides: int = 16
     mass_kg: float = 0.05
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pipeline.bullet import pb
+from pipeline.bullet import closest_distance, pb
 from mocap_io.transforms import pq_from_pose
 from robots.collision import PyBulletArmChecker
 from robots.robot import Robot
@@ -88,12 +88,7 @@ class Scene:
         """Distance (m) from the object to the environment, capped at ``max_m``; <= 0 when touching or
         penetrating. For conservative advancement along straight lines."""
         pb.resetBasePositionAndOrientation(self.moving, p, q, physicsClientId=self.client)
-        d = max_m
-        for e in self.env:
-            for cp in pb.getClosestPoints(self.moving, e, max_m, physicsClientId=self.client):
-                if cp[8] < d:
-                    d = cp[8]
-        return d
+        return closest_distance(self.moving, self.env, max_m, self.client)
 
     @property
     def _env_set(self) -> set:

@@ -1,7 +1,12 @@
-"""The import graph of the product: one direction, no cycle, and the planners free of learning and PyBullet."""
+"""The structure of the product: the import graph (one direction, no cycle, the planners free of learning and
+PyBullet) and the package data a non-editable install carries."""
+import runpy
 import subprocess
 import sys
+from fnmatch import fnmatch
 from pathlib import Path
+
+import setuptools
 
 from pipeline.sources import import_graph
 
@@ -124,3 +129,34 @@ def test_the_planner_imports_without_learning_or_pybullet():
             "assert not bad, bad\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert r.returncode == 0, r.stderr
+
+
+def _setup_kwargs() -> dict:
+    """The keyword arguments setup.py passes to ``setuptools.setup``, without building anything."""
+    seen = {}
+    real = setuptools.setup
+    setuptools.setup = lambda **kw: seen.update(kw)
+    try:
+        runpy.run_path(str(ROOT / "setup.py"))
+    finally:
+        setuptools.setup = real
+    return seen
+
+
+def test_every_data_file_of_the_packages_is_installed():
+    """A non-editable install (``pip install .``) carries only the package data setup.py names: every file
+    of the product packages that is not Python (robot files, templates, task files, models) must match."""
+    kw = _setup_kwargs()
+    tracked = subprocess.run(["git", "ls-files", "pipeline", "robots", "tasks", "mocap_io"], cwd=ROOT,
+                             capture_output=True, text=True, check=True).stdout.split()
+    missing = []
+    for f in (Path(t) for t in tracked):
+        if f.suffix == ".py":
+            continue
+        pkg = next((p for p in sorted(kw["packages"], key=len, reverse=True)
+                    if f.parent.as_posix() == p.replace(".", "/") or
+                    f.parent.as_posix().startswith(p.replace(".", "/") + "/")), None)
+        rel = f.relative_to(pkg.replace(".", "/")).as_posix() if pkg else None
+        if pkg is None or not any(fnmatch(rel, pat) for pat in kw["package_data"].get(pkg, [])):
+            missing.append(f.as_posix())
+    assert not missing, f"not in setup.py's package_data: {missing}"

@@ -10,6 +10,8 @@ generator does, the pipeline reads the written STL files."""
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
+from typing import Callable
 from pathlib import Path
 
 import numpy as np
@@ -18,8 +20,9 @@ from scipy.spatial.transform import Rotation
 
 from mocap_io.atomic import atomic_write_bytes, atomic_write_text
 from mocap_io.transforms import make_pose, rotvec_to_matrix
+from .templates import fill
 
-__all__ = ["main", "peg_in_hole", "ring_off_rod"]
+__all__ = ["main", "write_example"]
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "tasks" / "examples"
 PEG_SIDE_MM, HOLE_SIDE_MM, HOLE_DEPTH_MM, PEG_LEN_MM = 23.0, 24.6, 45.0, 90.0
@@ -222,130 +225,57 @@ def _track(T_lab_ref: np.ndarray, T_ref_obj: np.ndarray, rate: float, rng: np.ra
 
 
 # ------------------------------------------------------------------------------------------------ tasks
-PEG_TOML = """# A square peg into a square blind hole: 23.0 mm peg, 24.6 mm hole (0.8 mm a side), 45 mm deep.
-# The demonstration is a Vicon Nexus export; start and goal are its first and last poses.
-
-[task]
-name = "peg_in_hole"
-description = "Push a 23 mm square peg into a 24.6 mm square hole (0.8 mm a side), 40 mm deep."
-
-[robot]
-name = "pr2"
-joints = {{ torso_lift_joint = 0.25 }}
-
-[reference]
-name = "fixture"
-geometry = "fixture.stl"
-units = "mm"
-# the hole's mouth, its axis pointing at the robot
-pose = {{ xyz_m = [0.70, -0.22, 0.72], rotation = [[0, 0, -1], [-1, 0, 0], [0, 1, 0]] }}
-rgba = [0.45, 0.5, 0.58, 1.0]
-
-[moving]
-name = "peg"
-geometry = "peg.stl"
-units = "mm"
-mass_kg = 0.12
-rgba = [0.85, 0.55, 0.2, 1.0]
-
-[[obstacles]]
-name = "stand"
-box_half_extents_m = [0.05, 0.05, {stand_half}]
-pose = {{ xyz_m = [0.73, -0.22, {stand_half}] }}
-rgba = [0.35, 0.35, 0.38, 1.0]
-
-[grasp]
-# the gripper points into the hole, its fingers on two faces of the peg, 30 mm behind the peg's centre
-T_tool_object = {{ xyz_m = [0.03, 0.0, 0.0], rotation = [[0, 0, -1], [-1, 0, 0], [0, 1, 0]] }}
-opening_m = 0.025
-
-[demo]
-file = "take_vicon.csv"
-moving_body = "PegRig:peg"
-reference_body = "Fixture:base"
-"""
-
-RING_TOML = """# A disc with a 15 mm bore slid off a 12 mm rod that bends 50 degrees sideways: 1.5 mm radial.
-# The demonstration is a Qualisys QTM export; start and goal are its first and last poses.
-
-[task]
-name = "ring_off_rod"
-description = "Slide a disc with a 15 mm bore along a rod that bends 50 degrees sideways and off its tip (1.5 mm radial)."
-
-[robot]
-name = "pr2"
-joints = {{ torso_lift_joint = 0.2 }}
-
-[reference]
-name = "rod"
-geometry = "rod_mount.stl"
-units = "mm"
-pose = {{ xyz_m = [0.72, -0.24, 0.74], rotation = [[0, 0, -1], [-1, 0, 0], [0, 1, 0]] }}
-rgba = [0.55, 0.57, 0.62, 1.0]
-
-[moving]
-name = "disc"
-geometry = "disc.stl"
-units = "mm"
-mass_kg = 0.09
-rgba = [0.8, 0.7, 0.25, 1.0]
-
-[[obstacles]]
-name = "stand"
-box_half_extents_m = [0.05, 0.05, {stand_half}]
-pose = {{ xyz_m = [0.765, -0.24, {stand_half}] }}
-rgba = [0.35, 0.35, 0.38, 1.0]
-
-[grasp]
-# from the disc's top, fingers on its two faces, 42 mm above its centre (the fingertips reach 25 mm
-# below the tool frame: closer, they would touch the rod)
-T_tool_object = {{ xyz_m = [0.042, 0.0, 0.0], rotation = [[0, -1, 0], [0, 0, 1], [-1, 0, 0]] }}
-opening_m = 0.01
-
-[demo]
-file = "take_6D.tsv"
-moving_body = "disc"
-reference_body = "rod_mount"
-"""
-
-
 def _write_mesh(m: trimesh.Trimesh, path: Path) -> None:
     assert m.is_watertight, path
     atomic_write_bytes(path, m.export(file_type="stl"))
 
 
-def peg_in_hole(out: Path, seed: int = 7) -> Path:
-    rng = np.random.default_rng(seed)
-    out.mkdir(parents=True, exist_ok=True)
-    fixture, peg = _peg_meshes()
-    _write_mesh(fixture, out / "fixture.stl")
-    _write_mesh(peg, out / "peg.stl")
-    rate = 100.0
-    path = _peg_path(rate, rng)
-    T_lab_ref = make_pose(Rotation.from_euler("z", 117, degrees=True).as_matrix()
-                          @ Rotation.from_euler("x", 90, degrees=True).as_matrix(), [1.31, -0.42, 0.93])
-    T_obj, ok_obj, T_ref, ok_ref = _track(T_lab_ref, path, rate, rng, 4, 0.12)
-    atomic_write_text(out / "take_vicon.csv", _vicon_csv(rate, {"Fixture:base": (T_ref, ok_ref),
-                                                                "PegRig:peg": (T_obj, ok_obj)}))
-    atomic_write_text(out / "task.toml", PEG_TOML.format(stand_half=round((0.72 - 0.06) / 2, 4)))
-    return out
+@dataclass(frozen=True)
+class _Example:
+    """One example: its seed and take rate, the meshes (file name -> mesh) and the object's path in the
+    reference frame (from the rate and the generator), where the reference body stands in the lab (turned
+    ``lab_yaw_deg`` about the vertical, standing as in its task file, so the take keeps its gravity), the
+    occlusion gaps (number, longest s), the take (file name, writer, moving and reference body names) and
+    the half height of the stand under the reference body (m)."""
+
+    seed: int
+    rate_hz: float
+    meshes: Callable[[], dict]
+    path: Callable[[float, np.random.Generator], np.ndarray]
+    lab_yaw_deg: float
+    lab_xyz_m: tuple
+    gaps: tuple[int, float]
+    take: tuple[str, Callable[[float, dict], str], str, str]
+    stand_half_m: float
 
 
-def ring_off_rod(out: Path, seed: int = 11) -> Path:
-    rng = np.random.default_rng(seed)
+def _examples() -> dict[str, _Example]:
+    return {
+        "peg_in_hole": _Example(7, 100.0, lambda: dict(zip(("fixture.stl", "peg.stl"), _peg_meshes())), _peg_path,
+                                117, (1.31, -0.42, 0.93), (4, 0.12),
+                                ("take_vicon.csv", _vicon_csv, "PegRig:peg", "Fixture:base"), (0.72 - 0.06) / 2),
+        "ring_off_rod": _Example(11, 150.0, lambda: dict(zip(("rod_mount.stl", "disc.stl"), _rod_meshes())),
+                                 _ring_path, -64, (-0.55, 2.04, 1.12), (5, 0.1),
+                                 ("take_6D.tsv", _qualisys_tsv, "disc", "rod_mount"), (0.74 - 0.045) / 2),
+    }
+
+
+def write_example(name: str, out: Path) -> Path:
+    """Write the example ``name`` into ``out``: its meshes (STL), its take (the bodies in name order) and its
+    task file, from the template of the same name."""
+    ex = _examples()[name]
+    rng = np.random.default_rng(ex.seed)
     out.mkdir(parents=True, exist_ok=True)
-    mount, ring = _rod_meshes()
-    _write_mesh(mount, out / "rod_mount.stl")
-    _write_mesh(ring, out / "disc.stl")
-    rate = 150.0
-    path = _ring_path(rate, rng)
-    # the mount stands as in the task file (the rod level, gravity as recorded), turned about the vertical
-    T_lab_ref = make_pose(Rotation.from_euler("z", -64, degrees=True).as_matrix()
-                          @ Rotation.from_euler("x", 90, degrees=True).as_matrix(), [-0.55, 2.04, 1.12])
-    T_obj, ok_obj, T_ref, ok_ref = _track(T_lab_ref, path, rate, rng, 5, 0.1)
-    atomic_write_text(out / "take_6D.tsv", _qualisys_tsv(rate, {"disc": (T_obj, ok_obj),
-                                                                "rod_mount": (T_ref, ok_ref)}))
-    atomic_write_text(out / "task.toml", RING_TOML.format(stand_half=round((0.74 - 0.045) / 2, 4)))
+    for file, mesh in ex.meshes().items():
+        _write_mesh(mesh, out / file)
+    path = ex.path(ex.rate_hz, rng)
+    T_lab_ref = make_pose(Rotation.from_euler("z", ex.lab_yaw_deg, degrees=True).as_matrix()
+                          @ Rotation.from_euler("x", 90, degrees=True).as_matrix(), list(ex.lab_xyz_m))
+    T_obj, ok_obj, T_ref, ok_ref = _track(T_lab_ref, path, ex.rate_hz, rng, *ex.gaps)
+    file, writer, moving, reference = ex.take
+    bodies = {moving: (T_obj, ok_obj), reference: (T_ref, ok_ref)}
+    atomic_write_text(out / file, writer(ex.rate_hz, dict(sorted(bodies.items()))))
+    atomic_write_text(out / "task.toml", fill(name, stand_half=round(ex.stand_half_m, 4)))
     return out
 
 
@@ -354,7 +284,7 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=EXAMPLES, help=f"folder of the examples (default {EXAMPLES})")
     a = ap.parse_args(argv)
-    for f in (peg_in_hole, ring_off_rod):
-        print(f"wrote {f(a.out / f.__name__)}")
+    for name in _examples():
+        print(f"wrote {write_example(name, a.out / name)}")
     return 0
 

@@ -25,6 +25,7 @@ from tasks.meshes import UNITS_M, load_body
 from ..demonstration import align, static_pose
 from ..errors import PipelineError
 from .show_task import picture
+from .templates import fill, toml_string
 
 __all__ = ["main", "guess_units"]
 
@@ -91,60 +92,6 @@ def _grasp_guess(T_world_ref: np.ndarray, T_ref_path: np.ndarray, moving: trimes
     return T_tool_obj, min(0.085, width + 0.004)
 
 
-TEMPLATE = """# {name}: made by scripts/new_task.py from {demo_name}; read docs/task-file.md, then edit.
-# Check task.png first: the orange line is the demonstrated path of the object's origin on the geometry.
-
-[task]
-name = "{name}"
-description = "{name}: my own task (edit this line)"
-# release_at_goal = true       # open the gripper at the goal and let go
-# tilt_limit_deg = 10.0        # fail the execution if the object tilts more than this
-
-[robot]
-name = "pr2"
-joints = {{ torso_lift_joint = 0.25 }}
-# base = {{ xyz_m = [0, 0, 0], rpy_deg = [0, 0, 0] }}
-
-[reference]
-name = "{ref_name}"
-geometry = "{ref_geom}"
-units = "{ref_units}"
-# where the reference body stands in the world: its mocap orientation (gravity kept), turned about the
-# vertical and moved so the passage is in the PR2's reach; edit freely
-pose = {{ xyz_m = {ref_xyz}, rotation = {ref_rot} }}
-
-[moving]
-name = "{obj_name}"
-geometry = "{obj_geom}"
-units = "{obj_units}"
-mass_kg = {mass:.4g}
-
-# more obstacles, boxes or meshes (a stand under the reference body, a wall):
-# [[obstacles]]
-# name = "stand"
-# box_half_extents_m = [0.05, 0.05, 0.35]
-# pose = {{ xyz_m = [0.7, -0.2, 0.35] }}
-
-[grasp]
-{grasp}
-opening_m = {opening:.4g}
-
-[demo]
-file = "{demo_file}"
-moving_body = "{moving_body}"
-reference_body = "{reference_body}"
-{hand}# if a rigid body's pivot is not at its mesh's origin, give the mesh origin in the rigid body's frame:
-# T_body_object = {{ xyz_m = [0, 0, 0], rpy_deg = [0, 0, 0] }}
-# T_body_reference = {{ xyz_m = [0, 0, 0], rpy_deg = [0, 0, 0] }}
-
-# start and goal default to the demonstration's first and last poses; to give them (reference frame):
-# [start]
-# xyz_m = [0, 0, 0.1]
-# [goal]
-# xyz_m = [0, 0, 0]
-"""
-
-
 def _rel(p: Path, out: Path) -> str:
     return os.path.relpath(p.resolve(), out.resolve())
 
@@ -171,7 +118,7 @@ def _write(a, say) -> Path:
     mass = a.mass_kg if a.mass_kg is not None else max(0.01, 1000.0 * vol)  # water's density as a first guess
     if a.hand_body:
         grasp, opening, hand = "# measured from the hand body in the demonstration ([demo] hand_body)", 0.04, \
-            f'hand_body = "{a.hand_body}"\n# T_hand_tool = {{ xyz_m = [0, 0, 0] }}   # the tool frame in the hand body\n'
+            f'hand_body = "{toml_string(a.hand_body)}"\n# T_hand_tool = {{ xyz_m = [0, 0, 0] }}   # the tool frame in the hand body\n'
     else:
         T, opening = _grasp_guess(T_world_ref, T_ref_path, mov_mesh)
         grasp = ("# a first guess: the gripper at the object's origin, pointing away from the robot; edit it\n"
@@ -179,11 +126,12 @@ def _write(a, say) -> Path:
         hand = ""
     out = a.out
     out.mkdir(parents=True, exist_ok=True)
-    text = TEMPLATE.format(name=a.name or out.resolve().name, demo_name=a.demo.name, ref_name=a.reference_body,
-                           ref_geom=_rel(a.reference_mesh, out), ref_units=ru, ref_xyz=_fmt(T_world_ref[:3, 3]),
-                           ref_rot=_rows(T_world_ref[:3, :3]), obj_name=a.moving_body, obj_geom=_rel(a.object_mesh, out),
-                           obj_units=ou, mass=mass, grasp=grasp, opening=opening, demo_file=_rel(a.demo, out),
-                           moving_body=a.moving_body, reference_body=a.reference_body, hand=hand)
+    q = toml_string
+    text = fill("new_task", name=q(a.name or out.resolve().name), demo_name=a.demo.name, ref_name=q(a.reference_body),
+                ref_geom=q(_rel(a.reference_mesh, out)), ref_units=ru, ref_xyz=_fmt(T_world_ref[:3, 3]),
+                ref_rot=_rows(T_world_ref[:3, :3]), obj_name=q(a.moving_body), obj_geom=q(_rel(a.object_mesh, out)),
+                obj_units=ou, mass=f"{mass:.4g}", grasp=grasp, opening=f"{opening:.4g}", demo_file=q(_rel(a.demo, out)),
+                moving_body=q(a.moving_body), reference_body=q(a.reference_body), hand=hand)
     return atomic_write_text(out / "task.toml", text)
 
 

@@ -39,12 +39,12 @@ log = logging.getLogger(__name__)
 class Method(StrEnum):
     """The planners; a ``StrEnum``, so ``Method("cbirrt") is Method.CBIRRT`` and members print as values."""
 
-    CBIRRT = "cbirrt"
-    CBIRRT_BRIDGE = "cbirrt-bridge"
-    CBIRRT_GUIDING = "cbirrt-guiding"
-    CBIRRT_GUIDING_POSE = "cbirrt-guiding-pose"
-    OMPL_RRTCONNECT = "ompl-rrtconnect"
-    RACE = "race"
+    CBIRRT = "cbirrt"  # the paper's planner 1: CBiRRT from start to goal, no learned constraint
+    CBIRRT_BRIDGE = "cbirrt-bridge"  # planner 2: planner 1 with bridge-test samples, for narrow passages
+    CBIRRT_GUIDING = "cbirrt-guiding"  # planner 3: the guiding TSRs only
+    CBIRRT_GUIDING_POSE = "cbirrt-guiding-pose"  # planner 4, the paper's method: guiding TSRs and the pose constraint
+    OMPL_RRTCONNECT = "ompl-rrtconnect"  # OMPL's RRTConnect on the same checks, unconstrained
+    RACE = "race"  # Section 6: planners 4 and 1 in parallel, the first validated path wins
 
 
 METHODS = tuple(m.value for m in Method)

@@ -26,17 +26,16 @@ __all__ = ["CBiRRTConfig", "PlanStatus", "PlanResult", "Tree", "constrained_exte
 
 @dataclass(frozen=True)
 class CBiRRTConfig:
-    """``step_rad``: extension step (joint-space norm); ``goal_sample_prob``: chance per iteration of
-    asking the goal sampler for a new goal root; ``bridge_sigma_rad``: spread of the bridge test's second sample; ``coarse_m``: largest motion of any
-    point between two collision checks far from obstacles; ``shortcut_iters``: constrained shortcut trials."""
+    """The planner's hyper-parameters (Berenson et al., "Manipulation planning on constraint manifolds",
+    ICRA 2009, for CBiRRT; Li & Berenson 2016 for the guided stages)."""
 
-    step_rad: float = 0.1
-    max_iters: int = 1_000_000
-    timeout_s: float = 60.0
-    goal_sample_prob: float = 0.05
-    bridge_sigma_rad: float = 0.25
-    coarse_m: float = 0.02
-    shortcut_iters: int = 20
+    step_rad: float = 0.1  # extension step, joint-space norm
+    max_iters: int = 1_000_000  # iterations of one search before it gives up
+    timeout_s: float = 60.0  # wall time of one search before it gives up
+    goal_sample_prob: float = 0.05  # chance per iteration of asking the goal sampler for a new goal root
+    bridge_sigma_rad: float = 0.25  # spread of the bridge test's second sample (planner 2)
+    coarse_m: float = 0.02  # largest motion of any point between two collision checks far from obstacles
+    shortcut_iters: int = 20  # constrained shortcut trials per stage
     shortcut_whole_first: bool = True  # the first shortcut trial joins the stage's two ends
     shortcut_min_gain: float = 0.02  # skip a shortcut trial whose best possible gain is at most this share
     task_space_in_tsr: bool = True  # bounded guiding stages grow in the object's pose space (task_space.py)
