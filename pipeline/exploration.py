@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import logging
 import math
+import sys
+import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -363,22 +365,56 @@ def _worker_run(args):
     return out
 
 
+class _JobFeed:
+    """Hands out the jobs in order to this process and to the helpers: a helper's next job is submitted from
+    its last one's done-callback (in the pool's manager thread), so a helper never waits for this process to
+    finish its own job before it gets more work."""
+
+    def __init__(self, jobs: list):
+        self.jobs, self.next = jobs, 0
+        self.lock = threading.Lock()
+        self.futures: list = []
+        self.error: BaseException | None = None
+        self.pool: ProcessPoolExecutor | None = None
+
+    def take(self):
+        with self.lock:
+            if self.next >= len(self.jobs) or self.error is not None:
+                return None
+            self.next += 1
+            return self.jobs[self.next - 1]
+
+    def feed(self, _done=None) -> None:
+        """Submit the next job to the pool (also the done-callback of every helper job)."""
+        job = self.take()
+        if job is None:
+            return
+        try:
+            f = self.pool.submit(_worker_run, job)
+        except BaseException as e:  # a broken pool: the main loop reports it
+            self.error = e
+            return
+        self.futures.append(f)
+        f.add_done_callback(self.feed)
+
+
 def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
     """Run the jobs in this process and in up to ``cfg.n_workers - 1`` helper processes (a
-    ``ProcessPoolExecutor`` whose initializer builds each helper's scene), each helper holding at most one
-    job at a time, so that whoever is free takes the next one. The helpers start once the jobs left, at the
-    pace of this process's last job, would take more than ``cfg.helper_min_work_s`` (a spawned helper's
-    start-up, ~0.5-1 s, costs more than it saves on a short exploration; ``cfg.fork_helper_min_work_s`` for
-    a forked one); this process keeps working while they
-    start. Each pose has its own seed, so who ran it does not matter. Returns the number of processes."""
-    pool, inflight = None, set()
+    ``ProcessPoolExecutor`` whose initializer builds each helper's scene), each helper holding one job at a
+    time and getting the next one as soon as it is done (:class:`_JobFeed`). The helpers start once the jobs
+    left, at the pace of this process's last job, would take more than ``cfg.helper_min_work_s`` (a spawned
+    helper's start-up, ~0.5-1 s, costs more than it saves on a short exploration;
+    ``cfg.fork_helper_min_work_s`` for a forked one); this process keeps working while they start. Each pose
+    has its own seed, so who ran it does not matter. Returns the number of processes."""
+    feed = _JobFeed(jobs)
     n_helpers = max(0, cfg.n_workers - 1)
-    nxt = done = 0
+    done = 0
+    seen: set = set()
 
     def collect(futures):
         nonlocal done
         for f in futures:
-            inflight.discard(f)
+            seen.add(f)
             try:
                 on_batch(f.result())
             except BrokenProcessPool as e:
@@ -387,32 +423,38 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
 
     ctx = helper_context()
     min_work_s = cfg.fork_helper_min_work_s if ctx.get_start_method() == "fork" else cfg.helper_min_work_s
+    # the pool's manager thread hands the helper its next job; at Python's default 5 ms switch interval it
+    # waits that long for each of its turns at the GIL while this thread explores (~10 ms a job)
+    switch = sys.getswitchinterval()
+    sys.setswitchinterval(min(switch, 2e-4))
     try:
         _worker_init(task, cfg.reject_unreachable)
         t_last = time.perf_counter()
+        while (job := feed.take()) is not None:
+            on_batch(_worker_run(job))
+            done += 1
+            # the work left at the pace of the last job (jobs differ: free-space poses are cheap, and the
+            # hang demonstration reaches its passage only at the end)
+            t_now = time.perf_counter()
+            last_s, t_last = t_now - t_last, t_now
+            if feed.pool is None and n_helpers and last_s * (len(jobs) - feed.next) > min_work_s:
+                feed.pool = ProcessPoolExecutor(n_helpers, mp_context=ctx, initializer=_worker_init,
+                                                initargs=(task, cfg.reject_unreachable))
+                for _ in range(n_helpers):
+                    feed.feed()
+            collect([f for f in list(feed.futures) if f.done() and f not in seen])
         while done < len(jobs):
-            while pool is not None and len(inflight) < n_helpers and nxt < len(jobs):
-                inflight.add(pool.submit(_worker_run, jobs[nxt]))
-                nxt += 1
-            if nxt < len(jobs):
-                on_batch(_worker_run(jobs[nxt]))
-                nxt += 1
-                done += 1
-                # the work left at the pace of the last job (jobs differ: free-space poses are cheap, and the
-                # hang demonstration reaches its passage only at the end)
-                t_now = time.perf_counter()
-                last_s, t_last = t_now - t_last, t_now
-                if pool is None and n_helpers and last_s * (len(jobs) - done) > min_work_s:
-                    pool = ProcessPoolExecutor(n_helpers, mp_context=ctx,
-                                               initializer=_worker_init, initargs=(task, cfg.reject_unreachable))
-                collect([f for f in list(inflight) if f.done()])
-            else:
-                collect(wait(inflight, return_when=FIRST_COMPLETED).done)
+            if feed.error is not None:
+                raise LearningError(f"an exploration worker died with {done} of {len(jobs)} jobs done "
+                                    f"({feed.error})") from None
+            pending = [f for f in list(feed.futures) if f not in seen]
+            collect(wait(pending, timeout=0.5, return_when=FIRST_COMPLETED).done)
     finally:
+        sys.setswitchinterval(switch)
         _worker_close()
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
-    return 1 + (0 if pool is None else n_helpers)
+        if feed.pool is not None:
+            feed.pool.shutdown(wait=True, cancel_futures=True)
+    return 1 + (0 if feed.pool is None else n_helpers)
 
 
 def explore(task, T_ref_demo: np.ndarray, pose_tsr: TSR, clearance_m: float,

@@ -1,0 +1,58 @@
+"""The exploration's job scheduling: this process and a helper share the jobs, the helper is handed its next
+job as soon as it finishes one, and a helper that dies fails the learning with a reason."""
+import os
+import time
+from dataclasses import replace
+
+import pytest
+
+import pipeline.exploration as exploration
+from pipeline.errors import LearningError
+from pipeline.exploration import ExplorationConfig
+from tasks import get_task
+
+TWO = replace(ExplorationConfig(), n_workers=2, helper_min_work_s=0.0, fork_helper_min_work_s=0.0)
+
+
+_MAIN_PID = os.getpid()
+
+
+def _slow_here_fast_in_the_helper(k):
+    """A stand-in for a job (it must be a module-level function: the pool pickles it by name)."""
+    in_main = os.getpid() == _MAIN_PID
+    time.sleep(0.3 if in_main else 0.01)
+    return [(k, "main" if in_main else "helper")]
+
+
+def _the_helper_dies(k):
+    if os.getpid() != _MAIN_PID:
+        os._exit(3)
+    time.sleep(0.05)
+    return [(k, "main")]
+
+
+def _no_scene(task, with_reach=False):
+    """The helpers' initializer, without the scene these stand-in jobs do not use."""
+
+
+def _run(monkeypatch, job_fn, n_jobs: int) -> list:
+    """Run ``n_jobs`` jobs through the exploration's scheduler with ``job_fn`` in place of a pose
+    exploration; returns what reached the caller, in order of arrival."""
+    monkeypatch.setattr(exploration, "_worker_run", job_fn)
+    monkeypatch.setattr(exploration, "_worker_init", _no_scene)
+    got = []
+    exploration._run_jobs(get_task("remove_nut"), list(range(n_jobs)), TWO, got.extend)
+    return got
+
+
+def test_a_helper_gets_its_next_job_while_this_process_is_still_busy(monkeypatch):
+    got = _run(monkeypatch, _slow_here_fast_in_the_helper, 24)
+    assert sorted(k for k, _ in got) == list(range(24))  # every job once
+    by_helper = sum(who == "helper" for _, who in got)
+    # handed out only between this process's own jobs, the helper would run at most one job per job here
+    assert by_helper >= 18, got
+
+
+def test_a_helper_that_dies_fails_the_exploration_with_a_reason(monkeypatch):
+    with pytest.raises(LearningError, match="an exploration worker died"):
+        _run(monkeypatch, _the_helper_dies, 12)
