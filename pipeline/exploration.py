@@ -52,7 +52,7 @@ class ExplorationConfig:
     # cup's) lasts; a forked one (pipeline.processes.helper_context) ~0.1 s, and pays on every built-in
     # task (the cup's exploration 0.56 -> 0.47 s, insert_nut's 1.06 -> 0.85 s, hang_tire's 2.65 -> 2.25 s)
     helper_min_work_s: float = 1.5
-    fork_helper_min_work_s: float = 0.0
+    fork_helper_min_work_s: float = 0.0  # 0: helpers start with this process's first job
     max_resample: int = 50  # draws per accepted sample before giving up on the pose constraint
     reject_unreachable: bool = False  # drop samples the PR2 cannot hold (IK with the grasp); ~30x a check
 
@@ -404,8 +404,9 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
     time and getting the next one as soon as it is done (:class:`_JobFeed`). The helpers start once the jobs
     left, at the pace of this process's last job, would take more than ``cfg.helper_min_work_s`` (a spawned
     helper's start-up, ~0.5-1 s, costs more than it saves on a short exploration;
-    ``cfg.fork_helper_min_work_s`` for a forked one); this process keeps working while they start. Each pose
-    has its own seed, so who ran it does not matter. Returns the number of processes."""
+    ``cfg.fork_helper_min_work_s`` for a forked one; at 0 they start with the first job); this process keeps
+    working while they start. Each pose has its own seed, so who ran it does not matter. Returns the number
+    of processes."""
     feed = _JobFeed(jobs)
     n_helpers = max(0, cfg.n_workers - 1)
     done = 0
@@ -427,7 +428,15 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
     # waits that long for each of its turns at the GIL while this thread explores (~10 ms a job)
     switch = sys.getswitchinterval()
     sys.setswitchinterval(min(switch, 2e-4))
+    def start_helpers():
+        feed.pool = ProcessPoolExecutor(n_helpers, mp_context=ctx, initializer=_worker_init,
+                                        initargs=(task, cfg.reject_unreachable))
+        for _ in range(n_helpers):
+            feed.feed()
+
     try:
+        if n_helpers and min_work_s <= 0:  # helpers whatever the work: they start with the first job
+            start_helpers()
         _worker_init(task, cfg.reject_unreachable)
         t_last = time.perf_counter()
         while (job := feed.take()) is not None:
@@ -438,10 +447,7 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
             t_now = time.perf_counter()
             last_s, t_last = t_now - t_last, t_now
             if feed.pool is None and n_helpers and last_s * (len(jobs) - feed.next) > min_work_s:
-                feed.pool = ProcessPoolExecutor(n_helpers, mp_context=ctx, initializer=_worker_init,
-                                                initargs=(task, cfg.reject_unreachable))
-                for _ in range(n_helpers):
-                    feed.feed()
+                start_helpers()
             collect([f for f in list(feed.futures) if f.done() and f not in seen])
         while done < len(jobs):
             if feed.error is not None:

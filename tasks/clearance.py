@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,7 +51,8 @@ class ClearanceEstimate:
                 "spans_mm": [round(s * 1000, 3) for s in self.spans_m], "n_probed": self.n_probed}
 
 
-def _slide(scene: Scene, T: np.ndarray, u: np.ndarray, cap_m: float, first_cap_m: float = 0.002) -> float:
+def _slide(scene: Scene, T: np.ndarray, u: np.ndarray, cap_m: float, first_cap_m: float = 0.002,
+           stop_m: float = math.inf) -> float:
     """How far the object at world pose ``T`` moves along unit ``u`` before it touches the scene (<= cap).
 
     Conservative advancement on the distance query. The query's own cap starts at ``first_cap_m`` and
@@ -58,6 +60,8 @@ def _slide(scene: Scene, T: np.ndarray, u: np.ndarray, cap_m: float, first_cap_m
     2 mm, 360 us at 4 cm), and a slide spends most of its queries near the touch."""
     s, c = 0.0, min(first_cap_m, cap_m)
     for _ in range(60):
+        if s >= stop_m:  # far enough for the caller: a lower bound, after the same steps as the whole slide
+            return s
         Ts = T.copy()
         Ts[:3, 3] += s * u
         p, q = pq_from_pose(Ts)
@@ -81,6 +85,20 @@ def pose_gap_m(scene: Scene, T_world_obj: np.ndarray, cap_m: float) -> float:
 
 def _spans(scene: Scene, T: np.ndarray, axes: np.ndarray, cap_m: float) -> np.ndarray:
     return np.array([_slide(scene, T, u, cap_m) + _slide(scene, T, -u, cap_m) for u in axes])
+
+
+def _min_span(scene: Scene, T: np.ndarray, axes: np.ndarray, cap_m: float) -> float:
+    """``_spans(...).min()``, exactly, for less: a slide stops once it is as long as the shortest span so far
+    (a span that cannot be the shortest need not be measured to its end; one that can is measured in full,
+    with the same steps)."""
+    best = math.inf
+    for u in axes:
+        a = _slide(scene, T, u, cap_m, stop_m=best)
+        if a >= best:
+            continue
+        span = a + _slide(scene, T, -u, cap_m, stop_m=best - a)
+        best = min(best, span)
+    return best
 
 
 def _nearest_gaps(scene: Scene, T_path: np.ndarray, cap_m: float, n: int, first_cap_m: float = 0.005) -> np.ndarray:
@@ -108,16 +126,15 @@ def tightest_clearance(scene: Scene, T_ref_path: np.ndarray, T_ref_ends=(), cap_
     gaps = _nearest_gaps(scene, T_path, 2 * cap_m, n_probe)
     free = np.flatnonzero(gaps > _TOUCH_M)
     order = free[np.argsort(gaps[free], kind="stable")][:n_probe]
-    per, spans_at = [], []
-    for i in order:
-        T = T_path[i]
-        axes = np.concatenate([T_world_ref[:3, :3].T, T[:3, :3].T])
-        spans = _spans(scene, T, axes, 2 * cap_m)
-        per.append(min(cap_m, float(spans.min()) / 2))
-        spans_at.append(spans)
+    def axes(T):
+        return np.concatenate([T_world_ref[:3, :3].T, T[:3, :3].T])
+
+    per = [min(cap_m, _min_span(scene, T_path[i], axes(T_path[i]), 2 * cap_m) / 2) for i in order]
     if per:
         k = int(np.argsort(per, kind="stable")[len(per) // 2])  # the median pose
-        best = ClearanceEstimate(per[k], int(order[k]), tuple(float(s) for s in spans_at[k]), len(order))
+        T = T_path[order[k]]
+        spans = _spans(scene, T, axes(T), 2 * cap_m)  # every span of that pose, for the report
+        best = ClearanceEstimate(per[k], int(order[k]), tuple(float(s) for s in spans), len(order))
     else:
         best = ClearanceEstimate(cap_m, -3, (), 0)
     end_gaps = tuple(None if T is None else pose_gap_m(scene, T_world_ref @ T, 2 * cap_m) for T in T_ref_ends)

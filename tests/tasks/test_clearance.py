@@ -4,7 +4,7 @@ import pytest
 from pipeline.demonstration import load_demonstration
 from pipeline.demonstration import AlignConfig
 from tasks import build_scene, get_task
-from tasks.clearance import _nearest_gaps, _slide, pose_gap_m, tightest_clearance
+from tasks.clearance import _min_span, _nearest_gaps, _slide, _spans, pose_gap_m, tightest_clearance
 
 
 @pytest.fixture(scope="module")
@@ -40,6 +40,33 @@ def test_a_slide_with_a_growing_query_cap_ends_where_the_full_cap_slide_does(nut
         grown = _slide(scene, T, u, 0.04)
         fixed = _slide(scene, T, u, 0.04, first_cap_m=0.04)
         assert abs(grown - fixed) < 2e-5, (u, grown, fixed)
+
+
+def test_the_shortest_span_stopping_slides_early_is_the_shortest_of_all_spans_exactly(nut_scene):
+    """Slides stopped once they outrun the shortest span so far give the same shortest span, to the bit, with
+    fewer distance queries, on poses in the passage and in the open."""
+    scene, T_path = nut_scene
+    calls = {"n": 0}
+    query = scene.object_clearance_pq
+
+    def counted(p, q, cap):
+        calls["n"] += 1
+        return query(p, q, cap)
+
+    scene.object_clearance_pq = counted
+    try:
+        saved = 0
+        for T in T_path[:: len(T_path) // 8]:
+            axes = np.concatenate([scene.task.T_world_ref[:3, :3].T, T[:3, :3].T])
+            calls["n"] = 0
+            every = _spans(scene, T, axes, 0.04).min()
+            n_every = calls["n"]
+            calls["n"] = 0
+            assert _min_span(scene, T, axes, 0.04) == every
+            saved += n_every - calls["n"]
+        assert saved > 0
+    finally:
+        del scene.object_clearance_pq
 
 
 def test_the_clearance_of_the_nut_is_its_radial_gap(nut_scene):
