@@ -113,12 +113,16 @@ def _raw_check_cost(task, poses: np.ndarray, n: int = 2000) -> float:
         pb.disconnect(c)
 
 
-def bench_task(name: str, seed: int = 0, workers: int = 2) -> dict:
+def bench_task(name: str, seed: int = 0, workers: int = 2, repeats: int = 3) -> dict:
+    """One paper task learned ``repeats`` times with the same seed (the same constraints each time): the
+    run of median total time is reported, with every run's total beside it (the VM's timing noise)."""
     task = get_task(name)
     demo = load_demonstration(task)
     cfg = LearnConfig()
     cfg = replace(cfg, exploration=replace(cfg.exploration, n_workers=workers))
-    L = learn(task, demo, cfg, np.random.default_rng(seed))
+    runs = sorted((learn(task, demo, cfg, np.random.default_rng(seed)) for _ in range(max(1, repeats))),
+                  key=lambda r: r.timings_s["total"])
+    L = runs[len(runs) // 2]
     raw = _raw_check_cost(task, demo.T_ref_obj)
     # the exploration loop against a bare replay of exactly its PyBullet queries, side by side
     every4 = range(0, len(demo.T_ref_obj), 4)
@@ -134,6 +138,7 @@ def bench_task(name: str, seed: int = 0, workers: int = 2) -> dict:
     return {"task": name, "segments": [list(s) for s in L.segments], "boundary_times_s": bounds,
             "passage_time_s": passage, "boundary_error_s": err, "boundary_error_fraction": err / dur,
             "demo_duration_s": dur, "learning_time_s": L.timings_s["total"], "timings_s": L.timings_s,
+            "learning_times_s": [r.timings_s["total"] for r in runs],
             "n_checks": L.meta["n_checks"], "raw_check_us": raw * 1e6,
             "exploration_processes": procs,
             "exploration_cpu_per_check_us": wall * procs / L.meta["n_checks"] * 1e6,
