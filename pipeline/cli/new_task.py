@@ -5,14 +5,17 @@ not at the mesh's origin shows at once as a path beside the passage).
 The reference body keeps its orientation in the mocap world (the learned orientation constraint is
 measured against gravity) and is turned about the vertical and placed so that the end of the
 demonstration nearest the reference body is in the PR2's reach, with the free end towards the robot. The
-grasp is a first guess (the gripper pointing at the object's origin from the robot's side) unless
-``--hand-body`` names a tracked hand. Exit code 0 when written, 2 on bad input (nothing written)."""
+grasp, unless ``--hand-body`` names a tracked hand, is the first of a few candidates (the tool's axes along
+the object's, pointing away from the robot, at the object's origin and backed off along the approach) with
+which the robot holds the object at the start and at the goal without a collision. Exit code 0 when
+written, 2 on bad input (nothing written)."""
 from __future__ import annotations
 
 import argparse
 import itertools
 import os
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -21,8 +24,11 @@ import trimesh
 import mocap_io
 from mocap_io.atomic import atomic_write_text
 from mocap_io.transforms import make_pose, rpy_to_matrix
+from pipeline.bullet import pb
+from tasks import build_scene, resolve_task, with_demo_endpoints
 from tasks.meshes import UNITS_M, load_body
-from ..demonstration import align, static_pose
+from tasks.reach import start_goal_configurations
+from ..demonstration import align, load_demonstration, static_pose
 from ..errors import PipelineError
 from .show_task import picture
 from .templates import fill, toml_string
@@ -74,22 +80,55 @@ def _placement(take, a, ref_mesh: Path, ref_scale: float) -> tuple[np.ndarray, n
     return make_pose(R, p), T_ref_path
 
 
-def _grasp_guess(T_world_ref: np.ndarray, T_ref_path: np.ndarray, moving: trimesh.Trimesh) -> tuple[np.ndarray, float]:
-    """A first grasp: the tool at the object's origin at the start, its axes the object's axes (signed and
-    permuted) nearest to pointing away from the robot (+x) with the tool's z up; the opening from the
-    object's width across the fingers (tool y)."""
+BACKOFFS_M = (0.0, 0.01, 0.02, 0.03, 0.045)  # the tool origin this far behind the object's origin
+
+
+def _grasp_candidates(T_world_ref: np.ndarray, T_ref_path: np.ndarray, moving: trimesh.Trimesh,
+                      n_orientations: int = 4) -> list[tuple[np.ndarray, float]]:
+    """Grasps to try, the likeliest first: the tool's axes the object's axes (signed and permuted) nearest
+    to pointing away from the robot (+x) with the tool's z up, at the start; for each such orientation, the
+    tool origin at the object's origin and then backed off along the approach by :data:`BACKOFFS_M`. The
+    opening is the object's width across the fingers (tool y) plus 4 mm. Returns (T_tool_object, opening)."""
     R_obj = (T_world_ref @ T_ref_path[0])[:3, :3]
-    best, score = np.eye(3), -np.inf
+    scored = {}
     for perm in itertools.permutations(range(3)):
         for signs in itertools.product((1.0, -1.0), repeat=2):
             x, z = signs[0] * R_obj[:, perm[0]], signs[1] * R_obj[:, perm[2]]
-            sc = x[0] + z[2]
-            if sc > score:
-                best, score = np.column_stack([x, np.cross(z, x), z]), sc
-    T_tool_obj = make_pose(best.T @ R_obj, np.zeros(3))
-    pts = (T_tool_obj[:3, :3] @ np.asarray(moving.vertices).T).T
-    width = float(np.ptp(pts[:, 1])) if len(pts) else 0.02
-    return T_tool_obj, min(0.085, width + 0.004)
+            R_tool = np.column_stack([x, np.cross(z, x), z])
+            scored.setdefault(tuple(np.round(R_tool, 9).ravel()), (-(x[0] + z[2]), len(scored), R_tool))
+    out = []
+    for _, _, R_tool in sorted(scored.values(), key=lambda v: v[:2])[:n_orientations]:
+        R = R_tool.T @ R_obj
+        pts = (R @ np.asarray(moving.vertices).T).T
+        opening = min(0.085, (float(np.ptp(pts[:, 1])) if len(pts) else 0.02) + 0.004)
+        out += [(make_pose(R, [d, 0.0, 0.0]), opening) for d in BACKOFFS_M]
+    return out
+
+
+def _reachable_grasp(task_file: Path, candidates: list) -> int | None:
+    """The first candidate grasp with which the task's robot holds the object at the start and at the goal
+    with a collision-free IK solution (a few IK tries each), or None."""
+    task = resolve_task(task_file)
+    demo = load_demonstration(task)
+    task = with_demo_endpoints(task, demo.T_ref_obj)
+    client = pb.connect(pb.DIRECT)
+    try:
+        scene = build_scene(task, client, with_robot=True)
+        rng = np.random.default_rng(0)
+        for k, (T, opening) in enumerate(candidates):
+            scene.task = replace(task, T_tool_object=T)
+            scene.checker.T_tool_object = T
+            scene.robot.set_gripper(opening)
+            sg = start_goal_configurations(scene, rng, n_solutions=1, max_tries=6)
+            if sg["start"] and sg["goal"]:
+                return k
+    finally:
+        pb.disconnect(client)
+    return None
+
+
+def _grasp_lines(T: np.ndarray, comment: str) -> str:
+    return f"# {comment}\nT_tool_object = {{ xyz_m = {_fmt(T[:3, 3])}, rotation = {_rows(T[:3, :3])} }}"
 
 
 def _rel(p: Path, out: Path) -> str:
@@ -120,19 +159,32 @@ def _write(a, say) -> Path:
         grasp, opening, hand = "# measured from the hand body in the demonstration ([demo] hand_body)", 0.04, \
             f'hand_body = "{toml_string(a.hand_body)}"\n# T_hand_tool = {{ xyz_m = [0, 0, 0] }}   # the tool frame in the hand body\n'
     else:
-        T, opening = _grasp_guess(T_world_ref, T_ref_path, mov_mesh)
-        grasp = ("# a first guess: the gripper at the object's origin, pointing away from the robot; edit it\n"
-                 f"T_tool_object = {{ xyz_m = {_fmt(T[:3, 3])}, rotation = {_rows(T[:3, :3])} }}")
-        hand = ""
+        candidates = _grasp_candidates(T_world_ref, T_ref_path, mov_mesh)
+        T, opening = candidates[0]
+        grasp, hand = _grasp_lines(T, "a first guess: the gripper at the object's origin, pointing away from the "
+                                      "robot; edit it"), ""
     out = a.out
     out.mkdir(parents=True, exist_ok=True)
     q = toml_string
-    text = fill("new_task", name=q(a.name or out.resolve().name), demo_name=a.demo.name, ref_name=q(a.reference_body),
-                ref_geom=q(_rel(a.reference_mesh, out)), ref_units=ru, ref_xyz=_fmt(T_world_ref[:3, 3]),
-                ref_rot=_rows(T_world_ref[:3, :3]), obj_name=q(a.moving_body), obj_geom=q(_rel(a.object_mesh, out)),
-                obj_units=ou, mass=f"{mass:.4g}", grasp=grasp, opening=f"{opening:.4g}", demo_file=q(_rel(a.demo, out)),
-                moving_body=q(a.moving_body), reference_body=q(a.reference_body), hand=hand)
-    return atomic_write_text(out / "task.toml", text)
+    fields = dict(name=q(a.name or out.resolve().name), demo_name=a.demo.name, ref_name=q(a.reference_body),
+                  ref_geom=q(_rel(a.reference_mesh, out)), ref_units=ru, ref_xyz=_fmt(T_world_ref[:3, 3]),
+                  ref_rot=_rows(T_world_ref[:3, :3]), obj_name=q(a.moving_body), obj_geom=q(_rel(a.object_mesh, out)),
+                  obj_units=ou, mass=f"{mass:.4g}", demo_file=q(_rel(a.demo, out)), moving_body=q(a.moving_body),
+                  reference_body=q(a.reference_body), hand=hand)
+    path = atomic_write_text(out / "task.toml", fill("new_task", grasp=grasp, opening=f"{opening:.4g}", **fields))
+    if a.hand_body:
+        return path
+    k = _reachable_grasp(path, candidates)
+    if k is None:
+        say("grasp: none of the candidate grasps holds the object at the start and the goal without a collision; "
+            "edit [grasp] in the task file")
+        return path
+    T, opening = candidates[k]
+    say(f"grasp: candidate {k + 1} of {len(candidates)} reaches the start and the goal without a collision "
+        f"(tool {T[0, 3] * 1000:.0f} mm behind the object's origin)")
+    grasp = _grasp_lines(T, f"chosen by new_task.py: the first of {len(candidates)} candidate grasps with which "
+                            "the robot holds the object at the start and the goal without a collision; edit it")
+    return atomic_write_text(out / "task.toml", fill("new_task", grasp=grasp, opening=f"{opening:.4g}", **fields))
 
 
 def main(argv: list[str] | None = None) -> int:

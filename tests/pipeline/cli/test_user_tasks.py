@@ -1,6 +1,7 @@
 """A user's own task from files, as the README tells it: new_task.py writes a task file from a take and two
 meshes, and run_task.py takes a task file to the end."""
 import json
+import re
 from pathlib import Path
 
 import cv2
@@ -33,6 +34,20 @@ def test_new_task_writes_a_task_file_that_loads_and_a_picture(tmp_path, capsys):
     assert t.T_world_refbody[0, 2] < -0.8
     img = cv2.imread(str(out / "task.png"))
     assert img is not None and img.shape[1] == 1280
+
+
+def test_new_task_chooses_a_grasp_the_robot_holds_at_start_and_goal_and_the_task_runs_unedited(tmp_path, capsys):
+    """The peg gripped at its origin collides at the start; new_task.py tries grasps until one reaches, and
+    the file it writes runs end to end as it is."""
+    out = tmp_path / "mine"
+    code, so, err = call(new_task.main, *_new_task_args(out), capsys=capsys)
+    assert code == 0, err
+    k = int(re.search(r"grasp: candidate (\d+) of \d+ reaches", so).group(1))
+    assert k >= 2  # the first guess, the tool at the peg's origin, did not reach
+    t = load_task_file(out / "task.toml")
+    assert new_task._reachable_grasp(out / "task.toml", [(t.T_tool_object, t.gripper_opening_m)]) == 0
+    code, so, err = call(run_task.main, out / "task.toml", "--out", tmp_path / "run", "--no-video", capsys=capsys)
+    assert code == 0, err + so
 
 
 def test_new_task_bad_body_is_one_line_and_writes_nothing(tmp_path, capsys):
