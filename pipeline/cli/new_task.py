@@ -5,10 +5,11 @@ not at the mesh's origin shows at once as a path beside the passage).
 The reference body keeps its orientation in the mocap world (the learned orientation constraint is
 measured against gravity) and is turned about the vertical and placed so that the end of the
 demonstration nearest the reference body is in the PR2's reach, with the free end towards the robot. The
-grasp, unless ``--hand-body`` names a tracked hand, is the first of a few candidates (the tool's axes along
-the object's, pointing away from the robot, at the object's origin and backed off along the approach) with
-which the robot holds the object at the start and at the goal without a collision. Exit code 0 when
-written, 2 on bad input (nothing written)."""
+grasp, unless ``--hand-body`` names a tracked hand, is the first of a few dozen candidates (the tool's axes
+along the object's: from the robot's side at the object's origin and backed off along the approach, from
+above just below the object's top, from the side at its near end) with which the robot holds the object
+at the start and at the goal without a collision. Exit code 0 when written, 2 on bad input (nothing
+written)."""
 from __future__ import annotations
 
 import argparse
@@ -81,27 +82,72 @@ def _placement(take, a, ref_mesh: Path, ref_scale: float) -> tuple[np.ndarray, n
 
 
 BACKOFFS_M = (0.0, 0.01, 0.02, 0.03, 0.045)  # the tool origin this far behind the object's origin
+TOP_DEPTHS_M = (0.005, 0.015, 0.03)  # from above: the fingertips this far below the object's top
+MAX_OPENING_M = 0.085  # the widest grip tried (the PR2's)
 
 
-def _grasp_candidates(T_world_ref: np.ndarray, T_ref_path: np.ndarray, moving: trimesh.Trimesh,
-                      n_orientations: int = 4) -> list[tuple[np.ndarray, float]]:
-    """Grasps to try, the likeliest first: the tool's axes the object's axes (signed and permuted) nearest
-    to pointing away from the robot (+x) with the tool's z up, at the start; for each such orientation, the
-    tool origin at the object's origin and then backed off along the approach by :data:`BACKOFFS_M`. The
-    opening is the object's width across the fingers (tool y) plus 4 mm. Returns (T_tool_object, opening)."""
-    R_obj = (T_world_ref @ T_ref_path[0])[:3, :3]
-    scored = {}
+def _orientations(R_obj: np.ndarray, score) -> list[np.ndarray]:
+    """Tool orientations whose axes are the object's (signed and permuted), best ``score(x, y, z)`` first
+    (world-frame tool axes; x the approach, y the fingers' closing direction, z the palm's normal)."""
+    found = {}
     for perm in itertools.permutations(range(3)):
         for signs in itertools.product((1.0, -1.0), repeat=2):
             x, z = signs[0] * R_obj[:, perm[0]], signs[1] * R_obj[:, perm[2]]
             R_tool = np.column_stack([x, np.cross(z, x), z])
-            scored.setdefault(tuple(np.round(R_tool, 9).ravel()), (-(x[0] + z[2]), len(scored), R_tool))
+            found.setdefault(tuple(np.round(R_tool, 9).ravel()), (-score(*R_tool.T), len(found), R_tool))
+    return [v[2] for v in sorted(found.values(), key=lambda v: v[:2])]
+
+
+def _grip(P: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """Centre the fingers (tool y) on the object's points ``P`` (tool axes, object origin at 0) that lie
+    between the finger pads with the tool origin at ``c``: (the tool origin, the opening), or None when no
+    point lies there or the object is too wide."""
+    Q = P - c
+    pads = (Q[:, 0] > -0.02) & (Q[:, 0] < 0.005) & (np.abs(Q[:, 2]) < 0.01)
+    if not pads.any():
+        return None
+    lo, hi = Q[pads, 1].min(), Q[pads, 1].max()
+    if hi - lo + 0.004 > MAX_OPENING_M:
+        return None
+    return c + np.array([0.0, (lo + hi) / 2, 0.0]), hi - lo + 0.004
+
+
+def _grasp_candidates(T_world_ref: np.ndarray, T_ref_path: np.ndarray, moving: trimesh.Trimesh,
+                      n_orientations: int = 4) -> list[tuple[np.ndarray, float]]:
+    """Grasps to try, the likeliest first, as (T_tool_object, opening):
+
+    1. from the robot's side: the tool's axes the object's nearest to pointing away from the robot (+x) with
+       the tool's z up, at the start; the tool origin at the object's origin and backed off along the
+       approach by :data:`BACKOFFS_M`; the opening the object's whole width across the fingers plus 4 mm;
+    2. from above (a wheel's rim, a disc's edge, a cup's rim): the approach nearest straight down, the
+       fingertips :data:`TOP_DEPTHS_M` below the object's top, centred on what lies between the pads;
+    3. from the side again, at the object's near end and at mid and three-quarter height (a handle, a neck),
+       centred so.
+    """
+    R_obj = (T_world_ref @ T_ref_path[0])[:3, :3]
+    V = np.asarray(moving.vertices, dtype=float)
+    if len(moving.faces):
+        V = np.r_[V, trimesh.sample.sample_surface(moving, 3000, seed=0)[0]]
+    side = _orientations(R_obj, lambda x, y, z: x[0] + z[2])[:n_orientations]
     out = []
-    for _, _, R_tool in sorted(scored.values(), key=lambda v: v[:2])[:n_orientations]:
+    for R_tool in side:
         R = R_tool.T @ R_obj
-        pts = (R @ np.asarray(moving.vertices).T).T
-        opening = min(0.085, (float(np.ptp(pts[:, 1])) if len(pts) else 0.02) + 0.004)
-        out += [(make_pose(R, [d, 0.0, 0.0]), opening) for d in BACKOFFS_M]
+        width = float(np.ptp((R @ V.T)[1])) if len(V) else 0.02
+        out += [(make_pose(R, [d, 0.0, 0.0]), min(MAX_OPENING_M, width + 0.004)) for d in BACKOFFS_M]
+    points = []  # (tool orientation, tool origin in tool axes from the object's origin)
+    for R_tool in _orientations(R_obj, lambda x, y, z: -x[2] + 0.1 * z[0])[:2]:
+        P = V @ (R_tool.T @ R_obj).T
+        mid = (P.min(axis=0) + P.max(axis=0)) / 2
+        points += [(R_tool, P, np.array([P[:, 0].min() + d, mid[1], mid[2]])) for d in TOP_DEPTHS_M]
+    for R_tool in side:
+        P = V @ (R_tool.T @ R_obj).T
+        lo, hi = P.min(axis=0), P.max(axis=0)
+        points += [(R_tool, P, np.array([lo[0] + d, (lo[1] + hi[1]) / 2, z]))
+                   for z in ((lo[2] + hi[2]) / 2, hi[2] - 0.25 * (hi[2] - lo[2])) for d in (0.01, 0.025)]
+    for R_tool, P, c in points:
+        g = _grip(P, c)
+        if g is not None:
+            out.append((make_pose(R_tool.T @ R_obj, -g[0]), g[1]))
     return out
 
 
@@ -181,7 +227,7 @@ def _write(a, say) -> Path:
         return path
     T, opening = candidates[k]
     say(f"grasp: candidate {k + 1} of {len(candidates)} reaches the start and the goal without a collision "
-        f"(tool {T[0, 3] * 1000:.0f} mm behind the object's origin)")
+        f"(the tool {np.linalg.norm(T[:3, 3]) * 1000:.0f} mm from the object's origin, opening {opening * 1000:.0f} mm)")
     grasp = _grasp_lines(T, f"chosen by new_task.py: the first of {len(candidates)} candidate grasps with which "
                             "the robot holds the object at the start and the goal without a collision; edit it")
     return atomic_write_text(out / "task.toml", fill("new_task", grasp=grasp, opening=f"{opening:.4g}", **fields))

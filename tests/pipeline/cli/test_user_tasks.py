@@ -50,6 +50,21 @@ def test_new_task_chooses_a_grasp_the_robot_holds_at_start_and_goal_and_the_task
     assert code == 0, err + so
 
 
+def test_new_task_finds_the_cups_handle_where_side_grasps_of_its_body_collide(tmp_path, capsys):
+    """The cup starts in its shelf compartment: a grasp of its body from the side or from above hits the
+    shelf; the one that reaches holds the handle (a narrow opening)."""
+    root = EXAMPLES.parents[0]
+    args = {"--demo": root / "retrieve_cup" / "demo.csv", "--moving-body": "cup", "--reference-body": "shelf",
+            "--object-mesh": root / "models" / "cup.obj", "--reference-mesh": root / "models" / "shelf.obj",
+            "--out": tmp_path / "cup", "--no-picture": None}
+    code, so, err = call(new_task.main, *[x for kv in args.items() for x in kv if x is not None], capsys=capsys)
+    assert code == 0, err
+    assert int(re.search(r"grasp: candidate (\d+) of \d+ reaches", so).group(1)) > len(new_task.BACKOFFS_M) * 4
+    t = load_task_file(tmp_path / "cup" / "task.toml")
+    assert t.gripper_opening_m < 0.03  # the handle, not the 8 cm body
+    assert new_task._reachable_grasp(tmp_path / "cup" / "task.toml", [(t.T_tool_object, t.gripper_opening_m)]) == 0
+
+
 def test_new_task_bad_body_is_one_line_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "mine"
     code, _, err = call(new_task.main, *_new_task_args(out, **{"--moving-body": "Peg"}), capsys=capsys)
