@@ -14,18 +14,18 @@ from tasks import get_task
 TWO = replace(ExplorationConfig(), n_workers=2, helper_min_work_s=0.0, fork_helper_min_work_s=0.0)
 
 
-_MAIN_PID = os.getpid()
-
-
-def _slow_here_fast_in_the_helper(k):
-    """A stand-in for a job (it must be a module-level function: the pool pickles it by name)."""
-    in_main = os.getpid() == _MAIN_PID
-    time.sleep(0.3 if in_main else 0.01)
+def _slow_here_fast_in_the_helper(job):
+    """A stand-in for a job (a module-level function: the pool pickles it by name; a spawned helper imports
+    this module anew, so the job carries the pid of the process that runs the exploration)."""
+    k, main_pid = job
+    in_main = os.getpid() == main_pid
+    time.sleep(0.5 if in_main else 0.01)
     return [(k, "main" if in_main else "helper")]
 
 
-def _the_helper_dies(k):
-    if os.getpid() != _MAIN_PID:
+def _the_helper_dies(job):
+    k, main_pid = job
+    if os.getpid() != main_pid:
         os._exit(3)
     time.sleep(0.05)
     return [(k, "main")]
@@ -41,16 +41,18 @@ def _run(monkeypatch, job_fn, n_jobs: int) -> list:
     monkeypatch.setattr(exploration, "_worker_run", job_fn)
     monkeypatch.setattr(exploration, "_worker_init", _no_scene)
     got = []
-    exploration._run_jobs(get_task("remove_nut"), list(range(n_jobs)), TWO, got.extend)
+    jobs = [(k, os.getpid()) for k in range(n_jobs)]
+    exploration._run_jobs(get_task("remove_nut"), jobs, TWO, got.extend)
     return got
 
 
 def test_a_helper_gets_its_next_job_while_this_process_is_still_busy(monkeypatch):
-    got = _run(monkeypatch, _slow_here_fast_in_the_helper, 24)
-    assert sorted(k for k, _ in got) == list(range(24))  # every job once
+    got = _run(monkeypatch, _slow_here_fast_in_the_helper, 30)
+    assert sorted(k for k, _ in got) == list(range(30))  # every job once
     by_helper = sum(who == "helper" for _, who in got)
-    # handed out only between this process's own jobs, the helper would run at most one job per job here
-    assert by_helper >= 18, got
+    # handed out only between this process's own jobs, the helper would run at most one job per job of this
+    # process (at most 16 of 30); a spawned helper takes up to ~2.5 s to start
+    assert by_helper >= 22, got
 
 
 def test_a_helper_that_dies_fails_the_exploration_with_a_reason(monkeypatch):
