@@ -50,6 +50,8 @@ def guess_units(path: Path) -> tuple[str, float]:
 def _units(path: Path, given: str | None, what: str, say) -> str:
     if given is not None:
         return given
+    if path.suffix.lower() == ".urdf":  # a URDF carries its meshes' scales: it is in metres
+        return "m"
     u, ext = guess_units(path)
     say(f"{what}: units {u!r} assumed from its size ({ext:.4g} units across); pass --{what}-units to change")
     return u
@@ -63,13 +65,17 @@ def _rows(R) -> str:
     return "[" + ", ".join(_fmt(r) for r in R) + "]"
 
 
-def _placement(take, a, ref_mesh: Path, ref_scale: float) -> tuple[np.ndarray, np.ndarray]:
+def _pieces_mesh(body) -> trimesh.Trimesh:
+    """The convex pieces of a loaded body (metres) as one mesh, whatever file the body came from."""
+    return trimesh.util.concatenate([trimesh.convex.convex_hull(p) for p in body.pieces])
+
+
+def _placement(take, a, ref_body) -> tuple[np.ndarray, np.ndarray]:
     """``T_world_refbody`` and the demonstrated path in the reference frame (N, 4, 4)."""
     demo = align(take, a.moving_body, a.reference_body)
     T_ref_path = demo.T_ref_obj
     R_mocap = static_pose(take.body(a.reference_body))[:3, :3]
-    mesh = trimesh.load(str(ref_mesh), force="mesh")
-    mesh.apply_scale(ref_scale)
+    mesh = _pieces_mesh(ref_body)
     ends = np.array([T_ref_path[0, :3, 3], T_ref_path[-1, :3, 3]])
     d = np.abs(trimesh.proximity.signed_distance(mesh, ends)) if len(mesh.faces) else np.zeros(2)
     inner, free = (0, 1) if d[0] <= d[1] else (1, 0)
@@ -193,12 +199,11 @@ def _write(a, say) -> Path:
     ou = _units(a.object_mesh, a.object_units, "object", say)
     ru = _units(a.reference_mesh, a.reference_units, "reference", say)
     obj, rep_o = load_body(a.object_mesh, "object", UNITS_M[ou], where=f"{a.object_mesh}")
-    _, rep_r = load_body(a.reference_mesh, "reference", UNITS_M[ru], where=f"{a.reference_mesh}")
+    ref, rep_r = load_body(a.reference_mesh, "reference", UNITS_M[ru], where=f"{a.reference_mesh}")
     for rep in (rep_o, rep_r):
         say(f"{rep.source}: {rep.method}, {rep.n_pieces} convex pieces, {rep.deviation_m * 1000:.3f} mm from the mesh")
-    T_world_ref, T_ref_path = _placement(take, a, a.reference_mesh, UNITS_M[ru])
-    mov_mesh = trimesh.load(str(a.object_mesh), force="mesh")
-    mov_mesh.apply_scale(UNITS_M[ou])
+    T_world_ref, T_ref_path = _placement(take, a, ref)
+    mov_mesh = _pieces_mesh(obj)
     vol = sum(trimesh.convex.convex_hull(p).volume for p in obj.pieces)
     mass = a.mass_kg if a.mass_kg is not None else max(0.01, 1000.0 * vol)  # water's density as a first guess
     if a.hand_body:

@@ -5,6 +5,8 @@ import re
 from pathlib import Path
 
 import cv2
+import numpy as np
+import pytest
 
 from pipeline.cli import new_task, run_task
 from tasks import load_task_file
@@ -63,6 +65,20 @@ def test_new_task_finds_the_cups_handle_where_side_grasps_of_its_body_collide(tm
     t = load_task_file(tmp_path / "cup" / "task.toml")
     assert t.gripper_opening_m < 0.03  # the handle, not the 8 cm body
     assert new_task._reachable_grasp(tmp_path / "cup" / "task.toml", [(t.T_tool_object, t.gripper_opening_m)]) == 0
+
+
+def test_new_task_takes_an_object_urdf(tmp_path, capsys):
+    """An object given as a URDF (its mesh scaled to metres inside) makes a task file that loads."""
+    (tmp_path / "peg.stl").write_bytes((PEG / "peg.stl").read_bytes())
+    (tmp_path / "peg.urdf").write_text(
+        '<?xml version="1.0"?><robot name="peg"><link name="peg"><collision><geometry>'
+        '<mesh filename="peg.stl" scale="0.001 0.001 0.001"/></geometry></collision></link></robot>')
+    out = tmp_path / "mine"
+    code, so, err = call(new_task.main, *_new_task_args(out, **{"--object-mesh": tmp_path / "peg.urdf"}),
+                         "--no-picture", capsys=capsys)
+    assert code == 0, err
+    t = load_task_file(out / "task.toml")
+    assert float(np.ptp(np.concatenate(t.moving.pieces), axis=0).max()) == pytest.approx(0.09, abs=0.002)  # 90 mm
 
 
 def test_new_task_bad_body_is_one_line_and_writes_nothing(tmp_path, capsys):
