@@ -27,6 +27,7 @@ from mocap_io.transforms import inv_pose, make_pose, pose_from_pq, quat_continuo
 from .errors import DemonstrationError
 
 __all__ = ["FilterConfig", "AlignConfig", "Demonstration", "filter_track", "align", "load_demonstration",
+           "steadiest_point",
            "static_pose", "measure_grasp", "tracking_quality", "gaps"]
 
 log = logging.getLogger(__name__)
@@ -296,6 +297,30 @@ def tracking_quality(track: RigidBodyTrack, t0: float, t1: float) -> tuple[float
     for a, b in gaps(v):
         longest = max(longest, float(ts[min(b, len(ts) - 1)] - ts[a - 1]))
     return float(v.mean()), longest
+
+
+def steadiest_point(T_ref_obj: np.ndarray, step: int = 4) -> tuple[np.ndarray, float, float]:
+    """The point of the object (its frame) whose demonstrated path bends least, off the object's dominant
+    rotation axis (along it a point is not observable): (point (3,), its path's summed bend over the
+    origin's, the total rotation in rad). A nut spun off its stud bends least on the stud's axis, its
+    origin; a rigid body whose pivot sits beside that axis traces a helix, and the point found is then
+    where the object's origin is in the body's frame. Bends are second differences of the path every
+    ``step`` poses (the aligned demonstration's poses are close and noisy)."""
+    T = np.asarray(T_ref_obj, dtype=float)[::step]
+    if len(T) < 4:
+        return np.zeros(3), 1.0, 0.0
+    R, t = T[:, :3, :3], T[:, :3, 3]
+    rel = Rotation.from_matrix(np.einsum("nji,njk->nik", R[:-1], R[1:])).as_rotvec()  # in the object frame
+    rot = float(np.linalg.norm(rel, axis=1).sum())
+    axis = rel.sum(axis=0)
+    axis = axis / np.linalg.norm(axis) if np.linalg.norm(axis) > 1e-9 else np.zeros(3)
+    d2R, d2t = R[2:] - 2 * R[1:-1] + R[:-2], t[2:] - 2 * t[1:-1] + t[:-2]
+    scale = float(np.abs(d2R).max()) or 1.0
+    A = np.r_[d2R.reshape(-1, 3), scale * axis[None]]
+    p = np.linalg.lstsq(A, np.r_[-d2t.reshape(-1), 0.0], rcond=None)[0]
+    bend0 = float(np.linalg.norm(d2t, axis=1).sum())
+    bend = float(np.linalg.norm(d2R @ p + d2t, axis=1).sum())
+    return p, (bend / bend0 if bend0 > 0 else 1.0), rot
 
 
 def load_demonstration(task, path: Path | str | None = None, moving_body: str | None = None,

@@ -13,7 +13,7 @@ from mocap_io.atomic import atomic_write_text
 from pipeline.bullet import pb
 from tasks import build_scene
 from tasks.clearance import ClearanceEstimate, DemoContact, demo_contact, tightest_clearance
-from .demonstration import Demonstration
+from .demonstration import Demonstration, steadiest_point
 from .errors import DemonstrationError, LearningError
 from .exploration import ExplorationConfig, explore
 from .guiding import GuidingConfig, guiding_tsr
@@ -243,10 +243,27 @@ def examine_demonstration(task, T_ref_path: np.ndarray) -> tuple[ClearanceEstima
             log.warning("%s: the convex pieces stray %.3f mm from the mesh, more than a tenth of the tightest "
                         "clearance (%.2f mm); give the mesh as convex parts or lower max_deviation_m", rep.source,
                         rep.deviation_m * 1000, est.clearance_m * 1000)
+    _warn_if_pivot_is_off(task, T_ref_path)
     log.info("%s: tightest clearance %.3f mm; %.0f %% of the demonstrated poses penetrate the geometry, at most "
              "%.2f mm", task.name, est.clearance_m * 1000, 100 * contact.colliding_share,
              contact.max_penetration_m * 1000)
     return est, contact
+
+
+def _warn_if_pivot_is_off(task, T_ref_path: np.ndarray) -> None:
+    """A warning when the object turns half a turn or more and a point at least 5 mm off its origin (across
+    the turning axis) follows a path with a tenth less bend: the rigid body's pivot is likely not at the
+    object's origin (:func:`demonstration.steadiest_point`)."""
+    p, bend, rot = steadiest_point(T_ref_path)
+    if rot < np.pi or bend > 0.9 or np.linalg.norm(p) < 0.005:
+        return
+    T = getattr(getattr(task, "demo", None), "T_body_object", None)
+    xyz = (np.eye(4) if T is None else np.asarray(T)) @ np.r_[p, 1.0]
+    log.warning("%s: the object turns %.0f deg in the demonstration, and the point %.0f mm from its origin "
+                "bends %.0f %% less than the origin does: the rigid body's pivot is likely not at the object's "
+                "origin. If so, give the object's origin in the rigid body's frame as [demo] T_body_object, about "
+                "{ xyz_m = [%.4f, %.4f, %.4f] }, and check the path in the task's picture", task.name,
+                np.degrees(rot), 1000 * np.linalg.norm(p), 100 * (1 - bend), *xyz[:3])
 
 
 def misplaced_message(task, contact: DemoContact) -> str:

@@ -11,9 +11,9 @@ from scipy.spatial.transform import Rotation
 import mocap_io
 from mocap_io import RigidBodyTrack, Take, write_motive
 from mocap_io.transforms import translation
-from pipeline.demonstration import FilterConfig, filter_track, load_demonstration
+from pipeline.demonstration import FilterConfig, align, filter_track, load_demonstration, steadiest_point
 from pipeline.errors import DemonstrationError, LearningError
-from pipeline.learning import LearnConfig, learn
+from pipeline.learning import LearnConfig, _warn_if_pivot_is_off, learn
 from tasks import demo_path, get_task, resolve_task, with_demo_endpoints
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -66,6 +66,28 @@ def test_a_pivot_off_the_mesh_origin_is_caught_before_exploring(tmp_path):
     demo = load_demonstration(wrong)
     with pytest.raises(DemonstrationError, match=r"inside the shelf's geometry.*T_body_object"):
         learn(wrong, demo, FAST, np.random.default_rng(0))
+
+
+def test_a_pivot_beside_the_spin_axis_is_pointed_out_with_its_offset(caplog):
+    """The nut spun off its stud, its rigid body's pivot 15 mm beside the nut's axis: the nut does not enter
+    the stud (no penetration to see), but its path is a helix; the warning gives the offset to put in the
+    task file. The demonstration as recorded gets no such warning."""
+    take = _take("remove_nut")
+    tr = take.body("lug_nut")
+    v = tr.valid
+    pos = tr.positions_m.copy()
+    pos[v] += Rotation.from_quat(tr.quaternions_xyzw[v]).apply([0.0, 0.015, 0.0])
+    off = _with(take, "lug_nut", positions_m=pos)
+    task = get_task("remove_nut")
+    for t, warned in ((take, False), (off, True)):
+        demo = align(t, "lug_nut", "hub")
+        caplog.clear()
+        with caplog.at_level(logging.WARNING, logger="pipeline.learning"):
+            _warn_if_pivot_is_off(task, demo.T_ref_obj)
+        assert ("pivot is likely not at the object's origin" in caplog.text) == warned, caplog.text
+    p, bend, rot = steadiest_point(align(off, "lug_nut", "hub").T_ref_obj)
+    assert rot > np.pi and bend < 0.9
+    assert p[1] == pytest.approx(-0.015, abs=0.003)  # the object's origin 15 mm the other way in the body
 
 
 def test_demo_penetration_is_measured_and_kept(tmp_path):
