@@ -136,7 +136,8 @@ class Task:
                 return replace(self, robot=p, camera=p.camera or self.camera, T_tool_object=T)
         where = self.source or self.name
         raise InputError(f"{where}: no base pose for robot {name!r} (this task places: "
-                         f"{', '.join(self.robot_names)}); add a [robots.{name}] table with its base")
+                         f"{', '.join(self.robot_names)}); add a [robots.{name}] table with its base, or let "
+                         f"scripts/place_robot.py TASK --robot {name} --write search one")
 
     @property
     def T_world_ref(self) -> np.ndarray:
