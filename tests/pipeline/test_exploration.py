@@ -47,12 +47,12 @@ def _run(monkeypatch, job_fn, n_jobs: int) -> list:
 
 
 def test_a_helper_gets_its_next_job_while_this_process_is_still_busy(monkeypatch):
-    got = _run(monkeypatch, _slow_here_fast_in_the_helper, 30)
-    assert sorted(k for k, _ in got) == list(range(30))  # every job once
+    got = _run(monkeypatch, _slow_here_fast_in_the_helper, 40)
+    assert sorted(k for k, _ in got) == list(range(40))  # every job once
     by_helper = sum(who == "helper" for _, who in got)
     # handed out only between this process's own jobs, the helper would run at most one job per job of this
-    # process (at most 16 of 30); a spawned helper takes up to ~2.5 s to start
-    assert by_helper >= 22, got
+    # process (at most 21 of 40); a spawned helper takes ~1-2.5 s to start (this process does 2-5 jobs)
+    assert by_helper >= 28, got
 
 
 def test_a_helper_that_dies_fails_the_exploration_with_a_reason(monkeypatch):
