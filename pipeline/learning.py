@@ -257,8 +257,8 @@ def _warn_if_pivot_is_off(task, T_ref_path: np.ndarray) -> None:
     p, bend, rot = steadiest_point(T_ref_path)
     if rot < np.pi or bend > 0.9 or np.linalg.norm(p) < 0.005:
         return
-    T = getattr(getattr(task, "demo", None), "T_body_object", None)
-    xyz = (np.eye(4) if T is None else np.asarray(T)) @ np.r_[p, 1.0]
+    T_body_object = np.eye(4) if task.demo is None else task.demo.T_body_object
+    xyz = T_body_object @ np.r_[p, 1.0]
     log.warning("%s: the object turns %.0f deg in the demonstration, and the point %.0f mm from its origin "
                 "bends %.0f %% less than the origin does: the rigid body's pivot is likely not at the object's "
                 "origin. If so, give the object's origin in the rigid body's frame as [demo] T_body_object, about "

@@ -249,21 +249,20 @@ class _Example:
     stand_half_m: float
 
 
-def _examples() -> dict[str, _Example]:
-    return {
-        "peg_in_hole": _Example(7, 100.0, lambda: dict(zip(("fixture.stl", "peg.stl"), _peg_meshes())), _peg_path,
-                                117, (1.31, -0.42, 0.93), (4, 0.12),
-                                ("take_vicon.csv", _vicon_csv, "PegRig:peg", "Fixture:base"), (0.72 - 0.06) / 2),
-        "ring_off_rod": _Example(11, 150.0, lambda: dict(zip(("rod_mount.stl", "disc.stl"), _rod_meshes())),
-                                 _ring_path, -64, (-0.55, 2.04, 1.12), (5, 0.1),
-                                 ("take_6D.tsv", _qualisys_tsv, "disc", "rod_mount"), (0.74 - 0.045) / 2),
-    }
+_EXAMPLES = {
+    "peg_in_hole": _Example(7, 100.0, lambda: dict(zip(("fixture.stl", "peg.stl"), _peg_meshes())), _peg_path,
+                            117, (1.31, -0.42, 0.93), (4, 0.12),
+                            ("take_vicon.csv", _vicon_csv, "PegRig:peg", "Fixture:base"), (0.72 - 0.06) / 2),
+    "ring_off_rod": _Example(11, 150.0, lambda: dict(zip(("rod_mount.stl", "disc.stl"), _rod_meshes())),
+                             _ring_path, -64, (-0.55, 2.04, 1.12), (5, 0.1),
+                             ("take_6D.tsv", _qualisys_tsv, "disc", "rod_mount"), (0.74 - 0.045) / 2),
+}
 
 
 def write_example(name: str, out: Path) -> Path:
     """Write the example ``name`` into ``out``: its meshes (STL), its take (the bodies in name order) and its
     task file, from the template of the same name."""
-    ex = _examples()[name]
+    ex = _EXAMPLES[name]
     rng = np.random.default_rng(ex.seed)
     out.mkdir(parents=True, exist_ok=True)
     for file, mesh in ex.meshes().items():
@@ -284,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=EXAMPLES, help=f"folder of the examples (default {EXAMPLES})")
     a = ap.parse_args(argv)
-    for name in _examples():
+    for name in _EXAMPLES:
         print(f"wrote {write_example(name, a.out / name)}")
     return 0
 

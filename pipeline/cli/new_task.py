@@ -204,8 +204,8 @@ def _write(a, say) -> Path:
         say(f"{rep.source}: {rep.method}, {rep.n_pieces} convex pieces, {rep.deviation_m * 1000:.3f} mm from the mesh")
     T_world_ref, T_ref_path = _placement(take, a, ref)
     mov_mesh = _pieces_mesh(obj)
-    vol = sum(trimesh.convex.convex_hull(p).volume for p in obj.pieces)
-    mass = a.mass_kg if a.mass_kg is not None else max(0.01, 1000.0 * vol)  # water's density as a first guess
+    # water's density as a first guess (the volume of the convex pieces)
+    mass = a.mass_kg if a.mass_kg is not None else max(0.01, 1000.0 * mov_mesh.volume)
     if a.hand_body:
         grasp, opening, hand = "# measured from the hand body in the demonstration ([demo] hand_body)", 0.04, \
             f'hand_body = "{toml_string(a.hand_body)}"\n# T_hand_tool = {{ xyz_m = [0, 0, 0] }}   # the tool frame in the hand body\n'
