@@ -30,7 +30,7 @@ from pipeline.convex import coacd_pieces
 from pipeline.errors import InputError
 from .geometry import Body
 
-__all__ = ["UNITS_M", "MeshFileError", "DecompositionReport", "load_body", "decomposition_deviation"]
+__all__ = ["UNITS_M", "MeshFileError", "DecompositionReport", "read_parts", "load_body", "decomposition_deviation"]
 
 log = logging.getLogger(__name__)
 
@@ -290,6 +290,18 @@ def _check_volume(pieces: list[np.ndarray], where: str) -> None:
                             "and its units")
 
 
+def read_parts(path: Path, scale_m: float, T: np.ndarray, where: str) -> list[trimesh.Trimesh]:
+    """The parts of a mesh or URDF file, scaled to metres by ``scale_m`` and placed by ``T``; a
+    :class:`MeshFileError` naming ``where`` for a file that is missing, unreadable or of an unknown format."""
+    suffix = path.suffix.lower()
+    if suffix == ".urdf":
+        return _read_urdf_parts(path, scale_m, T, where)
+    if suffix in MESH_SUFFIXES:
+        return _read_mesh_parts(path, scale_m, T, where)
+    raise MeshFileError(f"{where}: {path.name}: unknown geometry format {suffix or '(none)'!r}; use one of "
+                        f"{', '.join(MESH_SUFFIXES + ('.urdf',))}")
+
+
 def load_body(path: Path, name: str, scale_m: float, *, T_body_geometry: np.ndarray | None = None,
               rgba: tuple = (0.6, 0.6, 0.6, 1.0), mass_kg: float = 0.0, max_deviation_m: float = 5e-5,
               where: str = "") -> tuple[Body, DecompositionReport]:
@@ -301,14 +313,7 @@ def load_body(path: Path, name: str, scale_m: float, *, T_body_geometry: np.ndar
     path = Path(path)
     where = where or str(path)
     T = np.eye(4) if T_body_geometry is None else np.asarray(T_body_geometry, dtype=float)
-    suffix = path.suffix.lower()
-    if suffix == ".urdf":
-        parts = _read_urdf_parts(path, scale_m, T, where)
-    elif suffix in MESH_SUFFIXES:
-        parts = _read_mesh_parts(path, scale_m, T, where)
-    else:
-        raise MeshFileError(f"{where}: {path.name}: unknown geometry format {suffix or '(none)'!r}; use one of "
-                            f"{', '.join(MESH_SUFFIXES + ('.urdf',))}")
+    parts = read_parts(path, scale_m, T, where)
     _check_volume([np.asarray(g.vertices) for g in parts], where)
     pieces, rep = _convex_pieces(parts, max_deviation_m, where)
     _check_volume(pieces, where)

@@ -27,7 +27,7 @@ from mocap_io.atomic import atomic_write_text
 from mocap_io.transforms import make_pose, rpy_to_matrix
 from pipeline.bullet import pb
 from tasks import build_scene, resolve_task, with_demo_endpoints
-from tasks.meshes import UNITS_M, load_body
+from tasks.meshes import UNITS_M, load_body, read_parts
 from tasks.reach import start_goal_configurations
 from ..demonstration import align, load_demonstration, static_pose
 from ..errors import PipelineError
@@ -40,10 +40,12 @@ __all__ = ["main", "guess_units"]
 TARGET_XYZ_M = np.array([0.66, -0.22, 0.75])
 
 
-def guess_units(path: Path) -> tuple[str, float]:
-    """The units a mesh is most likely in, from its size: mm when its largest extent exceeds 5 units."""
-    m = trimesh.load(str(path), force="mesh")
-    ext = float(np.max(m.extents)) if len(m.vertices) else 0.0
+def guess_units(path: Path, where: str = "") -> tuple[str, float]:
+    """The units a mesh is most likely in, from its size: mm when its largest extent exceeds 5 units.
+    ``where`` prefixes the error for a file that cannot be read (default: the path)."""
+    parts = read_parts(Path(path), 1.0, np.eye(4), where or str(path))
+    V = np.concatenate([np.asarray(g.vertices) for g in parts])
+    ext = float(np.max(np.ptp(V, axis=0))) if len(V) else 0.0
     return ("mm" if ext > 5.0 else "m"), ext
 
 
@@ -52,7 +54,7 @@ def _units(path: Path, given: str | None, what: str, say) -> str:
         return given
     if path.suffix.lower() == ".urdf":  # a URDF carries its meshes' scales: it is in metres
         return "m"
-    u, ext = guess_units(path)
+    u, ext = guess_units(path, f"--{what}-mesh")
     say(f"{what}: units {u!r} assumed from its size ({ext:.4g} units across); pass --{what}-units to change")
     return u
 

@@ -81,6 +81,17 @@ def test_new_task_takes_an_object_urdf(tmp_path, capsys):
     assert float(np.ptp(np.concatenate(t.moving.pieces), axis=0).max()) == pytest.approx(0.09, abs=0.002)  # 90 mm
 
 
+def test_new_task_unreadable_mesh_is_one_line_naming_the_option_and_writes_nothing(tmp_path, capsys):
+    (tmp_path / "peg.txt").write_text("not a mesh")
+    (tmp_path / "bad.stl").write_text("not a mesh")
+    for mesh, why in (("peg.txt", "unknown geometry format '.txt'"), ("bad.stl", "has no triangles")):
+        out = tmp_path / f"task-{mesh}"
+        code, _, err = call(new_task.main, *_new_task_args(out, **{"--object-mesh": tmp_path / mesh}), capsys=capsys)
+        assert code == 2 and err.count("\n") == 1, err
+        assert err.startswith("error: --object-mesh: ") and why in err, err
+        assert not out.exists()
+
+
 def test_new_task_bad_body_is_one_line_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "mine"
     code, _, err = call(new_task.main, *_new_task_args(out, **{"--moving-body": "Peg"}), capsys=capsys)
