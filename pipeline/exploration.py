@@ -85,6 +85,7 @@ class QueryChecker:
 
     def __init__(self, scene):
         self.n = 0
+        self.penetration_tol_m = scene.penetration_tol_m  # deeper than this is a collision
         self._coll = scene.object_in_collision_pq
         self._clear = scene.object_clearance_pq
 
@@ -142,7 +143,7 @@ def _line_free(chk: QueryChecker, q0, p0, q1, p1, radius: float, res: float) -> 
         d = chk.clearance_pq(p, q, c)
         if d >= rest:
             return True
-        if d <= 0.0 and chk(p, q):  # in contact range: the penetration test decides
+        if d < -chk.penetration_tol_m:  # the deepest penetration found: the contact check's own test
             return False
         if d >= c:
             cap = 2.0 * cap

@@ -17,7 +17,7 @@ from mocap_io.transforms import make_pose, matrix_to_rpy
 from .pose_constraint import RVDConfig, angle_arc, best_frame, rpy_box_widths
 from .tsr import TSR
 
-__all__ = ["GuidingConfig", "frame_coordinates", "core_box_volumes", "guiding_tsr"]
+__all__ = ["GuidingConfig", "frame_coordinates", "core_box_volumes", "shrink_to_feasible", "guiding_tsr"]
 
 
 @dataclass(frozen=True)
@@ -52,6 +52,43 @@ def _box(C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return C.min(axis=0), C.max(axis=0)
 
 
+def shrink_to_feasible(Ccore: np.ndarray, Cc: np.ndarray, Cs: np.ndarray, inside_ratio: float,
+                       tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
+    """The feasible box (lo, hi) from 6-D coordinates of the core poses (M, 6), the connected samples
+    (K, 6) and all samples (S, 6): the box of the core and the connected samples, with the connected sample
+    farthest from the core box deleted and the box recomputed until more than ``inside_ratio`` of the
+    samples inside it (within ``tol``) are kept connected ones, or until it is the core box.
+
+    The deletions follow a fixed order, so the box after t deletions is the core box widened by the
+    connected samples from the t-th on (a running min and max from the far end), the boxes shrink with t,
+    and a sample inside the t-th box is inside every earlier one: each sample's last box is found by a
+    binary search per coordinate, and the first t that stops the loop is read off the counts. The box is the
+    one the deletion loop stops at, for O((K + S) log K) instead of a pass over all samples per deletion
+    (the cup's 468 deletions took 0.3 s)."""
+    clo, chi = _box(Ccore)
+    K = len(Cc)
+    # connected samples in order of their distance from the core box (farthest are deleted first)
+    dcore = np.linalg.norm(np.maximum(clo - Cc, 0.0) + np.maximum(Cc - chi, 0.0), axis=1) if K else np.zeros(0)
+    C = Cc[np.argsort(-dcore, kind="stable")]
+    # box t (t = 0..K deleted): the core and C[t:]
+    lo = np.minimum(clo, np.r_[np.minimum.accumulate(C[::-1], axis=0)[::-1], np.full((1, 6), np.inf)])
+    hi = np.maximum(chi, np.r_[np.maximum.accumulate(C[::-1], axis=0)[::-1], np.full((1, 6), -np.inf)])
+    # the number of boxes t (from 0) that hold each sample, per coordinate: lo[t] - tol rises with t and
+    # hi[t] + tol falls
+    n_in = np.full(len(Cs), K + 1)
+    for d in range(6):
+        n_in = np.minimum(n_in, np.searchsorted(lo[:, d] - tol, Cs[:, d], side="right"))
+        n_in = np.minimum(n_in, np.searchsorted(-(hi[:, d] + tol), -Cs[:, d], side="right"))
+    inside = np.cumsum(np.bincount(n_in, minlength=K + 2)[::-1])[::-1][1:]  # samples in box t, t = 0..K
+    t = np.arange(K + 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio_ok = (K - t) / inside > inside_ratio
+    stop = (np.isclose(lo, clo).all(axis=1) & np.isclose(hi, chi).all(axis=1)) | (inside == 0) | ratio_ok
+    stop[K] = True  # nothing left to delete
+    k = int(np.argmax(stop))
+    return lo[k], hi[k]
+
+
 def guiding_tsr(core: np.ndarray, connected: np.ndarray, samples: np.ndarray, rng: np.random.Generator,
                 cfg: GuidingConfig = GuidingConfig()) -> TSR:
     """The feasible TSR of one segment from its core poses (M, 4, 4), its feasible connected samples
@@ -70,23 +107,7 @@ def guiding_tsr(core: np.ndarray, connected: np.ndarray, samples: np.ndarray, rn
     clo, chi = _box(Ccore)
     Cc = frame_coordinates(connected, R_f, origin, arc_lo) if len(connected) else np.zeros((0, 6))
     Cs = frame_coordinates(samples, R_f, origin, arc_lo) if len(samples) else np.zeros((0, 6))
-    # connected samples in order of their distance from the core box (farthest are deleted first)
-    dcore = np.linalg.norm(np.maximum(clo - Cc, 0.0) + np.maximum(Cc - chi, 0.0), axis=1) if len(Cc) else np.zeros(0)
-    order = np.argsort(-dcore, kind="stable")
-    keep = np.ones(len(Cc), dtype=bool)
-    while True:
-        pts = np.r_[Ccore, Cc[keep]]
-        lo, hi = _box(pts)
-        if np.allclose(lo, clo) and np.allclose(hi, chi):
-            break
-        inside = np.all((Cs >= lo - 1e-12) & (Cs <= hi + 1e-12), axis=1)
-        inside_c = np.all((Cc[keep] >= lo - 1e-12) & (Cc[keep] <= hi + 1e-12), axis=1)
-        if inside.sum() == 0 or inside_c.sum() / inside.sum() > cfg.inside_ratio:
-            break
-        drop = next((i for i in order if keep[i]), None)
-        if drop is None:
-            break
-        keep[drop] = False
+    lo, hi = shrink_to_feasible(Ccore, Cc, Cs, cfg.inside_ratio)
     B = np.c_[lo, hi]
     # a rotation that nearly goes round (the spinning nut) is free: the arcs of a sampled spin never
     # quite close, and a few missing degrees would only block the planner

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mocap_io.transforms import make_pose, matrix_to_rpy, rotvec_to_matrix
+from mocap_io.transforms import make_pose, rotvec_to_matrix
 from .tsr import TSR
 
 __all__ = ["RVDConfig", "angle_arc", "arc_widths", "euler_box", "rpy_box_widths", "euler_box_volumes",
@@ -68,11 +68,20 @@ def arc_widths(a: np.ndarray) -> np.ndarray:
 
 def rpy_box_widths(R_f: np.ndarray, R: np.ndarray) -> np.ndarray:
     """(m, 3) widths of the roll-pitch-yaw box of rotations R (n, 3, 3) seen in each frame R_f (m, 3, 3):
-    the shortest roll and yaw arcs and the pitch range."""
-    M = np.swapaxes(R_f, 1, 2)[:, None] @ R[None]  # (m, n, 3, 3)
-    m, n = M.shape[:2]
-    e = matrix_to_rpy(M.reshape(-1, 3, 3)).reshape(m, n, 3)
-    return np.stack([arc_widths(e[..., 0]), np.ptp(e[..., 1], axis=1), arc_widths(e[..., 2])], axis=1)
+    the shortest roll and yaw arcs and the pitch range.
+
+    The angles are those of :func:`mocap_io.transforms.matrix_to_rpy` of R_f^T R, from the five entries
+    they read (seven at the pitch singularity), all frames and rotations in one matrix product: RVD calls
+    this on 32 frames at a time, and the (m, n) stack of 3 x 3 products took half of its time."""
+    M = np.tensordot(R_f, R, axes=([1], [1]))  # (m, 3, n, 3): M[a, i, b, j] = (R_f[a]^T R[b])[i, j]
+    s = np.clip(-M[:, 2, :, 0], -1.0, 1.0)
+    roll = np.arctan2(M[:, 2, :, 1], M[:, 2, :, 2])
+    yaw = np.arctan2(M[:, 1, :, 0], M[:, 0, :, 0])
+    lock = np.abs(s) >= 1.0 - 1e-12
+    if lock.any():  # matrix_to_rpy's convention at the singularity
+        roll = np.where(lock, 0.0, roll)
+        yaw = np.where(lock, np.arctan2(-M[:, 0, :, 1], M[:, 1, :, 1]), yaw)
+    return np.stack([arc_widths(roll), np.ptp(np.arcsin(s), axis=1), arc_widths(yaw)], axis=1)
 
 
 def euler_box_volumes(R_f: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -81,21 +90,28 @@ def euler_box_volumes(R_f: np.ndarray, R: np.ndarray) -> np.ndarray:
 
 
 def random_volume_descent(volumes_of, rng: np.random.Generator, cfg: RVDConfig = RVDConfig(),
-                          R_init: np.ndarray | None = None, chunk: int = 32) -> tuple[np.ndarray, float, int]:
+                          R_init: np.ndarray | None = None, chunk: int = 32,
+                          lead: int = 8) -> tuple[np.ndarray, float, int]:
     """Minimise the volume over frames R_f by accepting improving small random rotations; stop after
     ``cfg.max_failures`` consecutive failures (the paper's T). Returns (R_f, volume, tries).
 
     ``volumes_of(frames (m, 3, 3)) -> (m,)`` is evaluated on ``chunk`` candidates at a time: the first
     improving one is taken and the rest discarded, which is the sequential algorithm with the candidates
-    that it would not have drawn thrown away."""
+    that it would not have drawn thrown away. The first ``lead`` of a chunk are evaluated before the rest
+    (``volumes_of`` must give each frame the same volume whatever the others: it is row-wise)."""
     R = np.eye(3) if R_init is None else np.asarray(R_init, dtype=float)
     v = float(volumes_of(R[None])[0])
     fails = tries = 0
     while fails < cfg.max_failures:
         c = min(chunk, cfg.max_failures - fails)
         cand = R @ rotvec_to_matrix(rng.normal(0.0, cfg.step_rad, (c, 3)))
-        vc = volumes_of(cand)
+        # the first few first: while the descent improves, most chunks have their first better frame
+        # there (on hang_tire 81 % of the accepted ones within 8); the same frames, the same choice
+        vc = volumes_of(cand[:lead])
         better = np.flatnonzero(vc < v)
+        if not len(better) and c > lead:
+            vc = np.r_[vc, volumes_of(cand[lead:])]
+            better = np.flatnonzero(vc < v)
         if len(better):
             j = int(better[0])
             tries += j + 1
