@@ -325,7 +325,7 @@ def _worker_init(task, with_reach: bool = False):
     _worker_close()
     client = pb.connect(pb.DIRECT)
     _W["clients"] = [client]
-    _W["scene"] = build_scene(task, client)
+    _W["scene"] = build_scene(task, client, split_object_checks=True)
     _W["task"] = task
     _W["reach"] = None
     if with_reach:

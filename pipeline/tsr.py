@@ -320,8 +320,9 @@ class TSR:
         return self.T0_w @ make_pose(rpy_to_matrix(v[3:]), v[:3]) @ self.Tw_e
 
     def volume(self) -> float:
-        """Product of the finite ranges (inf if any is unbounded)."""
-        return float(np.prod(self.Bw[:, 1] - self.Bw[:, 0]))
+        """Product of the ranges (inf if any is unbounded, also beside a zero range: not nan)."""
+        w = self.Bw[:, 1] - self.Bw[:, 0]
+        return math.inf if np.isinf(w).any() else float(np.prod(w))
 
     def in_frame(self, T_new_old: np.ndarray) -> "TSR":
         """The same region expressed in another reference frame: ``T0_w`` becomes ``T_new_old @ T0_w``."""

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.cluster.vq import kmeans2
 from scipy.spatial import ConvexHull
 
 from pipeline.bullet import pb
@@ -19,7 +20,7 @@ from mocap_io.transforms import pq_from_pose
 from pipeline.paths import user_cache_dir
 
 __all__ = ["regular_polygon", "polygon_with_apothem", "clip_halfplane", "pieces_around_hole", "prism", "box",
-           "Body", "write_obj", "create_body", "polygon_area"]
+           "Body", "write_obj", "create_body", "polygon_area", "piece_groups"]
 
 
 def regular_polygon(n: int, circumradius: float, phase_rad: float = 0.0, center=(0.0, 0.0)) -> np.ndarray:
@@ -154,3 +155,23 @@ def create_body(client: int, body: Body, T_world_body: np.ndarray, visual: bool 
     if collision:
         pb.changeDynamics(bid, -1, collisionMargin=0.0, physicsClientId=client)
     return bid
+
+
+def piece_groups(pieces, max_groups: int = 8, pieces_per_group: int = 4, seed: int = 0) -> list[list[int]]:
+    """The pieces' indices in groups that face one way from the body's centre: k-means on the unit
+    directions of the piece centroids from the centroid of all vertices (``min(max_groups, n //
+    pieces_per_group)`` groups; one group when that is below 2). Sectors of a wheel or a nut, cones of a
+    general body.
+
+    For a collision check that may stop at the first group found in collision: an object pushed into the
+    scene touches it on one side. On the wheel (81 pieces), 8 such groups checked one by one, the last one
+    hit first, take 35 us per exploration sample against 90-130 us for the whole compound; groups by
+    k-means on the centroids themselves took 55-70 us."""
+    k = min(max_groups, len(pieces) // max(1, pieces_per_group))
+    if k < 2:
+        return [list(range(len(pieces)))]
+    centroids = np.array([np.mean(p, axis=0) for p in pieces])
+    d = centroids - np.concatenate(pieces).mean(axis=0)
+    d /= np.maximum(np.linalg.norm(d, axis=1), 1e-12)[:, None]
+    _, label = kmeans2(d, k, seed=np.random.default_rng(seed), minit="++")
+    return [g for g in (np.flatnonzero(label == j).tolist() for j in range(k)) if g]

@@ -7,11 +7,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pipeline.bullet import closest_distance, pb
-from mocap_io.transforms import pq_from_pose
+from mocap_io.transforms import make_pose, pq_from_pose, quat_to_matrix
 from robots.collision import PyBulletArmChecker
 from robots.robot import Robot
 from robots.robot_file import resolve_robot
-from .geometry import Body, create_body
+from .geometry import Body, create_body, piece_groups
 from .task import Task
 
 __all__ = ["Scene", "build_scene", "object_radius", "pedestal"]
@@ -40,6 +40,7 @@ class Scene:
     robot: Robot | None = None  # with_robot=True
     checker: PyBulletArmChecker | None = None  # with_robot=True
     penetration_tol_m: float = 1e-4
+    moving_parts: list[int] = field(default_factory=list)  # collision-only copies of the object's piece groups
     _env_cache: set | None = field(default=None, repr=False)
 
     @property
@@ -80,12 +81,24 @@ class Scene:
         for one object against a few bodies this is a pair test without a broadphase or manifold update,
         fresh each time (no stale contact points); on the wheel (81 convex pieces) against the hub it takes
         56 us against 79 us for ``performCollisionDetection`` and the contact list, with the same answer
-        on 2000 poses around the demonstration (the hub first: 82 us)."""
+        on 2000 poses around the demonstration (the hub first: 82 us). With ``moving_parts``
+        (``build_scene(split_object_checks=True)``) the groups are checked one by one, the last one found in
+        collision first, and the check stops at the first hit: the same pairs, the same answer."""
         pb.resetBasePositionAndOrientation(self.moving, p, q, physicsClientId=self.client)
         depth = -self.penetration_tol_m
-        for e in self.env:
-            if pb.getClosestPoints(self.moving, e, depth, physicsClientId=self.client):
-                return True
+        parts = self.moving_parts
+        if not parts:
+            for e in self.env:
+                if pb.getClosestPoints(self.moving, e, depth, physicsClientId=self.client):
+                    return True
+            return False
+        for i, b in enumerate(parts):
+            pb.resetBasePositionAndOrientation(b, p, q, physicsClientId=self.client)
+            for e in self.env:
+                if pb.getClosestPoints(b, e, depth, physicsClientId=self.client):
+                    if i:
+                        parts.insert(0, parts.pop(i))
+                    return True
         return False
 
     def object_clearance_pq(self, p, q, max_m: float) -> float:
@@ -125,10 +138,28 @@ def pedestal(client: int, T_world_base: np.ndarray) -> int | None:
     return pb.createMultiBody(0, col, vis, basePosition=p.tolist(), baseOrientation=q.tolist(), physicsClientId=client)
 
 
+def _object_parts(client: int, body: Body, moving: int) -> list[int]:
+    """Collision-only static bodies, one per piece group of ``body`` (none for a body of one group), at the
+    moving body's pose, with collision filters that keep them out of every contact query but
+    ``getClosestPoints`` (which ignores filters)."""
+    groups = piece_groups(body.pieces)
+    if len(groups) < 2:
+        return []
+    p, q = pb.getBasePositionAndOrientation(moving, physicsClientId=client)
+    T = make_pose(quat_to_matrix(np.asarray(q)), np.asarray(p))
+    parts = []
+    for k, g in enumerate(groups):
+        part = Body(f"{body.name}_part{k}", tuple(body.pieces[i] for i in g), body.rgba, 0.0)
+        b = create_body(client, part, T, visual=False)
+        pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=client)
+        parts.append(b)
+    return parts
+
+
 def build_scene(task: Task, client: int, with_robot: bool = False, attach: bool = True,
                 penetration_tol_m: float = 1e-4, for_rendering: bool = False,
                 contact_breaking_threshold_m: float | None = CHECKING_BREAKING_THRESHOLD_M,
-                freeze_held: bool = False) -> Scene:
+                freeze_held: bool = False, split_object_checks: bool = False) -> Scene:
     """Create floor, reference body (hub or shelf), obstacles and the moving object at its start pose.
 
     ``contact_breaking_threshold_m``: Bullet keeps a pair's contact points from one collision query to the
@@ -140,7 +171,9 @@ def build_scene(task: Task, client: int, with_robot: bool = False, attach: bool 
     With ``with_robot`` the task's robot is loaded at its base pose with its held joints, the gripper opened to
     the grasp width, and ``scene.checker`` is an arm collision checker with the object attached by the
     task's grasp (``attach``) or without object. ``freeze_held`` (physics) loads the robot with every joint
-    but the arm's and the gripper's fixed at its held value.
+    but the arm's and the gripper's fixed at its held value. ``split_object_checks`` (many object-only
+    checks: the exploration) adds ``scene.moving_parts``, collision-only bodies of the object's
+    :func:`~tasks.geometry.piece_groups`, outside the contact pipeline.
     """
     if contact_breaking_threshold_m is not None:
         pb.setPhysicsEngineParameter(contactBreakingThreshold=contact_breaking_threshold_m, physicsClientId=client)
@@ -158,6 +191,8 @@ def build_scene(task: Task, client: int, with_robot: bool = False, attach: bool 
     names.update({b: o.name for b, o in zip(obst, task.obstacles)})
     scene = Scene(task=task, client=client, reference=ref, moving=moving, obstacles=obst, floor=floor, names=names,
                   penetration_tol_m=penetration_tol_m)
+    if split_object_checks:
+        scene.moving_parts = _object_parts(client, task.moving, moving)
     if with_robot:
         spec = resolve_robot(task.robot.robot_ref)
         ped = pedestal(client, task.T_world_base)

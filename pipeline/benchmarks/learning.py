@@ -79,7 +79,7 @@ def explore_logged(task, T_ref_demo: np.ndarray, indices, pose_tsr: TSR, clearan
     client = pb.connect(pb.DIRECT)
     t_explore, t_replay = [], []
     try:
-        scene = build_scene(task, client)
+        scene = build_scene(task, client, split_object_checks=True)  # as the exploration's workers
         log: list = []
         for r in range(max(1, repeats)):
             t0 = time.perf_counter()
@@ -99,7 +99,7 @@ def _raw_check_cost(task, poses: np.ndarray, n: int = 2000) -> float:
     """Seconds per object-only check at (perturbed) demonstrated poses, nothing else in the loop."""
     c = pb.connect(pb.DIRECT)
     try:
-        scene = build_scene(task, c)
+        scene = build_scene(task, c, split_object_checks=True)  # as the exploration's workers
         rng = np.random.default_rng(0)
         idx = rng.integers(0, len(poses), n)
         T = task.T_world_ref @ poses[idx]

@@ -55,3 +55,25 @@ def test_compound_collision_is_exact_with_zero_margin(client):
         pb.resetBasePositionAndOrientation(sph, [x, 0, 0], [0, 0, 0, 1], physicsClientId=client)
         d = min(c[8] for c in pb.getClosestPoints(sph, nut, 0.02, physicsClientId=client))
         assert abs(d - expect) < 5e-5, (x, d)
+
+
+def test_piece_groups_partition_the_pieces_into_sides():
+    """The wheel's pieces in 8 groups, each facing one way: every piece in exactly one group, and a group's
+    centroid directions spread less than the wheel's. A body of few pieces stays one group."""
+    from tasks.geometry import piece_groups
+
+    wheel = WHEEL.body(HUB)
+    groups = piece_groups(wheel.pieces)
+    assert len(groups) == 8
+    assert sorted(i for g in groups for i in g) == list(range(len(wheel.pieces)))
+    c = np.array([p.mean(axis=0) for p in wheel.pieces])
+    d = c - np.concatenate(wheel.pieces).mean(axis=0)
+    d /= np.linalg.norm(d, axis=1)[:, None]
+
+    def spread(idx):
+        m = d[idx].mean(axis=0)
+        return float(np.mean(np.linalg.norm(d[idx] - m, axis=1)))
+
+    assert max(spread(g) for g in groups) < 0.6 * spread(list(range(len(d))))
+    assert piece_groups(NUT.body().pieces[:7]) == [list(range(7))]
+    assert piece_groups(wheel.pieces) == groups  # seeded: the same groups every time
