@@ -17,7 +17,7 @@ import math
 import sys
 import threading
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
@@ -33,7 +33,7 @@ from .processes import helper_context
 from .tsr import TSR, tsr_from_dict
 
 __all__ = ["ExplorationConfig", "PoseExploration", "ExplorationResult", "ExplorationScales", "QueryChecker",
-           "explore", "explore_pose", "exploration_scales"]
+           "ExplorationWorkers", "explore", "explore_pose", "exploration_scales"]
 
 log = logging.getLogger(__name__)
 
@@ -341,6 +341,19 @@ def _worker_init(task, with_reach: bool = False):
         _W["reach"] = reach
 
 
+def _worker_setup(task, with_reach: bool = False):
+    """A helper's initializer: what its scene will be; :func:`_worker_ready` builds it (a helper can run
+    other work first: the pose constraint, while this process measures the clearance)."""
+    _worker_close()
+    _W["setup"] = (task, with_reach)
+
+
+def _worker_ready():
+    """Build this helper's scene if it has none yet (also a job of its own: a warm-up)."""
+    if "scene" not in _W:
+        _worker_init(*_W["setup"])
+
+
 def _worker_close():
     for c in _W.pop("clients", []):
         try:
@@ -353,6 +366,7 @@ def _worker_close():
 def _worker_run(args):
     """One job: explore the poses ``idx`` (each with its own generator seeded by (seed, i))."""
     idx, T_demos, pose_tsr_d, cfg, sc, seed = args
+    _worker_ready()
     scene, task = _W["scene"], _W["task"]
     pose_tsr = tsr_from_dict(pose_tsr_d)
     out = []
@@ -399,17 +413,91 @@ class _JobFeed:
         f.add_done_callback(self.feed)
 
 
-def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
-    """Run the jobs in this process and in up to ``cfg.n_workers - 1`` helper processes (a
-    ``ProcessPoolExecutor`` whose initializer builds each helper's scene), each helper holding one job at a
-    time and getting the next one as soon as it is done (:class:`_JobFeed`). The helpers start once the jobs
-    left, at the pace of this process's last job, would take more than ``cfg.helper_min_work_s`` (a spawned
-    helper's start-up, ~0.5-1 s, costs more than it saves on a short exploration;
-    ``cfg.fork_helper_min_work_s`` for a forked one; at 0 they start with the first job); this process keeps
-    working while they start. Each pose has its own seed, so who ran it does not matter. Returns the number
-    of processes."""
+class ExplorationWorkers:
+    """The processes of one task's exploration: this one, with its checking scene (:attr:`scene`), and up to
+    ``cfg.n_workers - 1`` helpers, each with its own.
+
+    ``learn`` opens them before it measures the clearance: a forked helper takes the pose constraint
+    (:meth:`run`) and builds its scene (:meth:`warm_up`) meanwhile, and the clearance is measured on
+    :attr:`scene`, which the exploration then reuses. Spawned helpers (~0.5-1 s to start) wait until the
+    exploration shows enough work (``cfg.helper_min_work_s``). :func:`explore` opens its own when not given
+    any. A context manager: closing it ends the helpers."""
+
+    def __init__(self, task, cfg: ExplorationConfig = ExplorationConfig()):
+        self.task, self.cfg = task, cfg
+        self.ctx = helper_context()
+        self.n_helpers = max(0, cfg.n_workers - 1)
+        forked = self.ctx.get_start_method() == "fork"
+        self.min_work_s = cfg.fork_helper_min_work_s if forked else cfg.helper_min_work_s
+        self.pool: ProcessPoolExecutor | None = None
+        self._submitted = False  # the pool starts its processes on its first job
+        self._scene_built = False
+        if self.n_helpers and self.min_work_s <= 0:
+            self.start_helpers()
+
+    def start_helpers(self) -> None:
+        """Make the helpers' pool (its processes start with its first job), if not made yet."""
+        if self.pool is None and self.n_helpers:
+            self.pool = ProcessPoolExecutor(self.n_helpers, mp_context=self.ctx, initializer=_worker_setup,
+                                            initargs=(self.task, self.cfg.reject_unreachable))
+
+    def submit(self, fn, *args) -> Future:
+        """``fn(*args)`` in a helper (the pool must be made)."""
+        self._submitted = True
+        return self.pool.submit(fn, *args)
+
+    def run(self, fn, *args) -> Future:
+        """``fn(*args)`` in a helper when there are helpers, else here at once; its Future."""
+        if self.pool is not None:
+            return self.submit(fn, *args)
+        f: Future = Future()
+        try:
+            f.set_result(fn(*args))
+        except Exception as e:  # raised to the caller by f.result(), as from a helper
+            f.set_exception(e)
+        return f
+
+    def warm_up(self) -> None:
+        """The helpers build their scenes now, after the jobs already given to them."""
+        if self.pool is not None:
+            for _ in range(self.n_helpers):
+                self.submit(_worker_ready)
+
+    @property
+    def scene(self):
+        """This process's checking scene of the task, built on first use (after the helpers are forked,
+        so that they do not inherit its PyBullet client)."""
+        if not self._scene_built:
+            if self.pool is not None and not self._submitted:
+                self.warm_up()
+            _worker_init(self.task, self.cfg.reject_unreachable)
+            self._scene_built = True
+        return _W.get("scene")
+
+    @property
+    def n_processes(self) -> int:
+        return 1 + (0 if self.pool is None else self.n_helpers)
+
+    def close(self) -> None:
+        _worker_close()
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self) -> "ExplorationWorkers":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _run_jobs(workers: ExplorationWorkers, jobs: list, on_batch) -> None:
+    """Run the jobs in this process and in the helpers of ``workers`` (started now at the latest, see
+    below), each helper holding one job at a time and getting the next one as soon as it is done
+    (:class:`_JobFeed`). Spawned helpers start once the jobs left, at the pace of this process's last job,
+    would take more than ``workers.min_work_s`` (their start-up costs more than it saves on a short
+    exploration); this process keeps working while they start. Each pose has its own seed, so who ran it
+    does not matter."""
     feed = _JobFeed(jobs)
-    n_helpers = max(0, cfg.n_workers - 1)
     done = 0
     seen: set = set()
 
@@ -423,22 +511,21 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
                 raise LearningError(f"an exploration worker died with {done} of {len(jobs)} jobs done ({e})") from None
             done += 1
 
-    ctx = helper_context()
-    min_work_s = cfg.fork_helper_min_work_s if ctx.get_start_method() == "fork" else cfg.helper_min_work_s
+    def start_helpers():
+        workers.start_helpers()
+        feed.pool = workers.pool
+        workers._submitted = True
+        for _ in range(workers.n_helpers):
+            feed.feed()
+
     # the pool's manager thread hands the helper its next job; at Python's default 5 ms switch interval it
     # waits that long for each of its turns at the GIL while this thread explores (~10 ms a job)
     switch = sys.getswitchinterval()
     sys.setswitchinterval(min(switch, 2e-4))
-    def start_helpers():
-        feed.pool = ProcessPoolExecutor(n_helpers, mp_context=ctx, initializer=_worker_init,
-                                        initargs=(task, cfg.reject_unreachable))
-        for _ in range(n_helpers):
-            feed.feed()
-
     try:
-        if n_helpers and min_work_s <= 0:  # helpers whatever the work: they start with the first job
+        if workers.pool is not None:
             start_helpers()
-        _worker_init(task, cfg.reject_unreachable)
+        _ = workers.scene  # this process's, after the helpers' fork
         t_last = time.perf_counter()
         while (job := feed.take()) is not None:
             on_batch(_worker_run(job))
@@ -447,7 +534,7 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
             # hang demonstration reaches its passage only at the end)
             t_now = time.perf_counter()
             last_s, t_last = t_now - t_last, t_now
-            if feed.pool is None and n_helpers and last_s * (len(jobs) - feed.next) > min_work_s:
+            if feed.pool is None and workers.n_helpers and last_s * (len(jobs) - feed.next) > workers.min_work_s:
                 start_helpers()
             collect([f for f in list(feed.futures) if f.done() and f not in seen])
         while done < len(jobs):
@@ -458,16 +545,14 @@ def _run_jobs(task, jobs: list, cfg: ExplorationConfig, on_batch) -> int:
             collect(wait(pending, timeout=0.5, return_when=FIRST_COMPLETED).done)
     finally:
         sys.setswitchinterval(switch)
-        _worker_close()
-        if feed.pool is not None:
-            feed.pool.shutdown(wait=True, cancel_futures=True)
-    return 1 + (0 if feed.pool is None else n_helpers)
 
 
 def explore(task, T_ref_demo: np.ndarray, pose_tsr: TSR, clearance_m: float,
-            cfg: ExplorationConfig = ExplorationConfig(), seed: int = 0, progress=None) -> ExplorationResult:
+            cfg: ExplorationConfig = ExplorationConfig(), seed: int = 0, progress=None,
+            workers: ExplorationWorkers | None = None) -> ExplorationResult:
     """Explore around each demonstrated pose (N, 4, 4) in the reference frame, checking lines at half the
-    tightest clearance ``clearance_m``; ``progress(done, total)``."""
+    tightest clearance ``clearance_m``; ``progress(done, total)``. On ``workers`` (opened for ``task`` with
+    ``cfg``) when given, else on workers of its own, closed at the end."""
     t0 = time.perf_counter()
     sc = exploration_scales(task, cfg, clearance_m)
     n = len(T_ref_demo)
@@ -481,7 +566,13 @@ def explore(task, T_ref_demo: np.ndarray, pose_tsr: TSR, clearance_m: float,
         if progress:
             progress(len(results), n)
 
-    n_proc = _run_jobs(task, jobs, cfg, on_batch)
+    if workers is None:
+        with ExplorationWorkers(task, cfg) as own:
+            _run_jobs(own, jobs, on_batch)
+            n_proc = own.n_processes
+    else:
+        _run_jobs(workers, jobs, on_batch)
+        n_proc = workers.n_processes
     poses = [results[i] for i in range(n)]
     return ExplorationResult(poses=poses, ratios=np.array([p.ratio for p in poses]),
                              n_checks=sum(p.n_checks for p in poses), wall_time_s=time.perf_counter() - t0,

@@ -15,7 +15,7 @@ from tasks import build_scene
 from tasks.clearance import ClearanceEstimate, DemoContact, demo_contact, tightest_clearance
 from .demonstration import Demonstration, steadiest_point
 from .errors import DemonstrationError, LearningError
-from .exploration import ExplorationConfig, explore
+from .exploration import ExplorationConfig, ExplorationWorkers, explore
 from .guiding import GuidingConfig, guiding_tsr
 from .pose_constraint import RVDConfig, learn_pose_constraint
 from .segmentation import segment
@@ -101,20 +101,27 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
     if rng is None:
         raise LearningError("learn() needs an explicit numpy.random.Generator (rng=np.random.default_rng(seed))")
     timings = {}
-    t0 = time.perf_counter()
-    clear, contact = examine_demonstration(task, demo.T_ref_obj)
-    if contact.misplaced:
-        raise DemonstrationError(misplaced_message(task, contact))
-    _require_reach_of_tight_ends(task, demo.T_ref_obj, clear)
-    timings["clearance"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    R_world = np.einsum("ij,njk->nik", task.T_world_ref[:3, :3], demo.T_ref_obj[:, :3, :3])
-    pose = learn_pose_constraint(R_world, rng, cfg.rvd) if cfg.pose_constraint else UNBOUNDED
-    timings["pose_constraint"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    seed = int(rng.integers(2 ** 31))
-    ex = explore(task, demo.T_ref_obj, pose, clear.clearance_m, cfg.exploration, seed=seed, progress=progress)
-    timings["exploration"] = time.perf_counter() - t0
+    t_start = time.perf_counter()
+    with ExplorationWorkers(task, cfg.exploration) as workers:
+        # the pose constraint (numpy) in a helper while this process measures the clearance (PyBullet), with
+        # the generator's state handed back: the same draws as one after the other
+        R_world = np.einsum("ij,njk->nik", task.T_world_ref[:3, :3], demo.T_ref_obj[:, :3, :3])
+        pose_job = workers.run(_pose_constraint_job, R_world, rng, cfg.rvd) if cfg.pose_constraint else None
+        workers.warm_up()
+        t0 = time.perf_counter()
+        clear, contact = examine_demonstration(task, demo.T_ref_obj, scene=workers.scene)
+        if contact.misplaced:
+            raise DemonstrationError(misplaced_message(task, contact))
+        _require_reach_of_tight_ends(task, demo.T_ref_obj, clear)
+        timings["clearance"] = time.perf_counter() - t0
+        pose, timings["pose_constraint"] = UNBOUNDED, 0.0
+        if pose_job is not None:
+            pose, rng.bit_generator.state, timings["pose_constraint"] = pose_job.result()
+        t0 = time.perf_counter()
+        seed = int(rng.integers(2 ** 31))
+        ex = explore(task, demo.T_ref_obj, pose, clear.clearance_m, cfg.exploration, seed=seed, progress=progress,
+                     workers=workers)
+        timings["exploration"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     seg = segment(ex.ratios, cfg.tv_lambda, cfg.k_max, cfg.rel_improvement)
     timings["segmentation"] = time.perf_counter() - t0
@@ -137,7 +144,7 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
         guiding.append(((s, e), guiding_tsr(np.array(core), np.concatenate(conn), np.concatenate(allS), rng, cfg.guiding)))
     guiding = _overlap_at_handovers(guiding, stand_in)
     timings["guiding"] = time.perf_counter() - t0
-    timings["total"] = sum(timings.values())
+    timings["total"] = time.perf_counter() - t_start  # wall time: the pose constraint ran beside the clearance
     meta = {"seed_exploration": seed, "n_checks": ex.n_checks, "clearance": clear.as_dict(),
             "demo_contact": contact.as_dict(),
             "exploration_wall_s": ex.wall_time_s, "exploration_processes": ex.n_processes, "k": seg.k, "source": demo.source,
@@ -146,6 +153,13 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
                               smoothed=seg.smoothed, staircase=seg.staircase, guiding_ref=tuple(guiding),
                               times_s=demo.times_s, timings_s=timings, T_ref_obj=demo.T_ref_obj, meta=meta,
                               clearance_m=clear.clearance_m)
+
+
+def _pose_constraint_job(R_world: np.ndarray, rng: np.random.Generator, rvd: RVDConfig) -> tuple:
+    """The pose constraint, the generator's state after it and the seconds it took (a helper's job)."""
+    t0 = time.perf_counter()
+    pose = learn_pose_constraint(R_world, rng, rvd)
+    return pose, rng.bit_generator.state, time.perf_counter() - t0
 
 
 def _stand_in(pe, T_demo: np.ndarray) -> np.ndarray:
@@ -227,17 +241,20 @@ def demo_clearance(task, T_ref_path: np.ndarray) -> ClearanceEstimate:
     return examine_demonstration(task, T_ref_path)[0]
 
 
-def examine_demonstration(task, T_ref_path: np.ndarray) -> tuple[ClearanceEstimate, DemoContact]:
+def examine_demonstration(task, T_ref_path: np.ndarray, scene=None) -> tuple[ClearanceEstimate, DemoContact]:
     """The tightest clearance of ``task``'s scene along a demonstrated path (and at the task's start and goal
-    when known), and how deep the demonstrated poses go into the geometry, in a scene of its own. A
-    decomposition that strays more than a tenth of the clearance is warned of."""
-    client = pb.connect(pb.DIRECT)
-    try:
-        scene = build_scene(task, client)
+    when known), and how deep the demonstrated poses go into the geometry, in ``scene`` (a checking scene
+    of ``task``) or a scene of its own. A decomposition that strays more than a tenth of the clearance is
+    warned of."""
+    if scene is not None:
         est = tightest_clearance(scene, T_ref_path, (task.T_ref_start, task.T_ref_goal))
         contact = demo_contact(scene, T_ref_path, est.clearance_m)
-    finally:
-        pb.disconnect(client)
+    else:
+        client = pb.connect(pb.DIRECT)
+        try:
+            return examine_demonstration(task, T_ref_path, build_scene(task, client))
+        finally:
+            pb.disconnect(client)
     for rep in task.decomposition:
         if rep.deviation_m > est.clearance_m / 10:
             log.warning("%s: the convex pieces stray %.3f mm from the mesh, more than a tenth of the tightest "

@@ -42,7 +42,8 @@ def _run(monkeypatch, job_fn, n_jobs: int) -> list:
     monkeypatch.setattr(exploration, "_worker_init", _no_scene)
     got = []
     jobs = [(k, os.getpid()) for k in range(n_jobs)]
-    exploration._run_jobs(get_task("remove_nut"), jobs, TWO, got.extend)
+    with exploration.ExplorationWorkers(get_task("remove_nut"), TWO) as workers:
+        exploration._run_jobs(workers, jobs, got.extend)
     return got
 
 
