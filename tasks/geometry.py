@@ -7,6 +7,7 @@ margin is set to 0 so the hulls are exact (PyBullet's default adds 1 mm outward,
 from __future__ import annotations
 
 import hashlib
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -173,5 +174,10 @@ def piece_groups(pieces, max_groups: int = 8, pieces_per_group: int = 4, seed: i
     centroids = np.array([np.mean(p, axis=0) for p in pieces])
     d = centroids - np.concatenate(pieces).mean(axis=0)
     d /= np.maximum(np.linalg.norm(d, axis=1), 1e-12)[:, None]
-    _, label = kmeans2(d, k, seed=np.random.default_rng(seed), minit="++")
+    k = min(k, len(np.unique(np.round(d, 6), axis=0)))  # no more groups than directions (concentric pieces)
+    if k < 2:
+        return [list(range(len(pieces)))]
+    with warnings.catch_warnings():  # an empty cluster is dropped below
+        warnings.simplefilter("ignore")
+        _, label = kmeans2(d, k, seed=np.random.default_rng(seed), minit="++")
     return [g for g in (np.flatnonzero(label == j).tolist() for j in range(k)) if g]

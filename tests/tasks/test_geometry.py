@@ -77,3 +77,18 @@ def test_piece_groups_partition_the_pieces_into_sides():
     assert max(spread(g) for g in groups) < 0.6 * spread(list(range(len(d))))
     assert piece_groups(NUT.body().pieces[:7]) == [list(range(7))]
     assert piece_groups(wheel.pieces) == groups  # seeded: the same groups every time
+
+
+def test_piece_groups_of_pieces_facing_two_ways_are_two_groups():
+    """Ten pieces on each side of the centre: two groups, whatever the group count asked (k-means++ would
+    divide by zero with more groups than directions)."""
+    import warnings
+
+    from tasks.geometry import piece_groups
+
+    cube = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float) * 0.1
+    pieces = [cube + [1, 0, 0]] * 10 + [cube - [1, 0, 0]] * 10
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        groups = piece_groups(pieces)
+    assert sorted(map(sorted, groups)) == [list(range(10)), list(range(10, 20))]

@@ -18,7 +18,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tasks", default=",".join(PAPER_TASKS), help="comma-separated paper tasks")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--repeats", type=int, default=3, help="learning runs per task; the median is reported")
+    ap.add_argument("--repeats", type=int, default=5, help="learning runs per task; the median is reported")
     ap.add_argument("--out", type=Path, default=Path("results/learning.json"))
     a = ap.parse_args(argv)
     rows = []
