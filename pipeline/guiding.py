@@ -43,8 +43,8 @@ def frame_coordinates(T: np.ndarray, R_f: np.ndarray, origin: np.ndarray, arc_lo
 def core_box_volumes(R_f: np.ndarray, T: np.ndarray, origin: np.ndarray) -> np.ndarray:
     """6-D box volumes (m,) of poses T (n, 4, 4) in each frame (R_f[j], origin), R_f (m, 3, 3): position
     extents times the roll and yaw arc widths and the pitch range (the quantity RVD minimises)."""
-    p = (T[:, :3, 3] - origin) @ R_f  # (m, n, 3)
-    ext = np.concatenate([np.ptp(p, axis=1), rpy_box_widths(R_f, T[:, :3, :3])], axis=1)
+    p = np.tensordot(T[:, :3, 3] - origin, R_f, axes=([1], [1]))  # (n, m, 3): one matrix product
+    ext = np.concatenate([np.ptp(p, axis=0), rpy_box_widths(R_f, T[:, :3, :3])], axis=1)
     return np.prod(np.maximum(ext, 1e-6), axis=1)
 
 

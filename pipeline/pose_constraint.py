@@ -81,7 +81,9 @@ def rpy_box_widths(R_f: np.ndarray, R: np.ndarray) -> np.ndarray:
     if lock.any():  # matrix_to_rpy's convention at the singularity
         roll = np.where(lock, 0.0, roll)
         yaw = np.where(lock, np.arctan2(-M[:, 0, :, 1], M[:, 1, :, 1]), yaw)
-    return np.stack([arc_widths(roll), np.ptp(np.arcsin(s), axis=1), arc_widths(yaw)], axis=1)
+    arcs = arc_widths(np.concatenate([roll, yaw]))  # roll's and yaw's in one sort
+    m = len(R_f)
+    return np.stack([arcs[:m], np.ptp(np.arcsin(s), axis=1), arcs[m:]], axis=1)
 
 
 def euler_box_volumes(R_f: np.ndarray, R: np.ndarray) -> np.ndarray:

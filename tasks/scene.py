@@ -86,15 +86,15 @@ class Scene:
         collision first, and the check stops at the first hit: the same pairs, the same answer."""
         pb.resetBasePositionAndOrientation(self.moving, p, q, physicsClientId=self.client)
         depth = -self.penetration_tol_m
-        parts = self.moving_parts
+        parts, env = self.moving_parts, self.env
         if not parts:
-            for e in self.env:
+            for e in env:
                 if pb.getClosestPoints(self.moving, e, depth, physicsClientId=self.client):
                     return True
             return False
         for i, b in enumerate(parts):
             pb.resetBasePositionAndOrientation(b, p, q, physicsClientId=self.client)
-            for e in self.env:
+            for e in env:
                 if pb.getClosestPoints(b, e, depth, physicsClientId=self.client):
                     if i:
                         parts.insert(0, parts.pop(i))
