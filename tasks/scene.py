@@ -41,6 +41,7 @@ class Scene:
     checker: PyBulletArmChecker | None = None  # with_robot=True
     penetration_tol_m: float = 1e-4
     moving_parts: list[int] = field(default_factory=list)  # collision-only copies of the object's piece groups
+    _free_run: int = field(default=0, repr=False)  # object checks found free in a row
     _env_cache: set | None = field(default=None, repr=False)
 
     @property
@@ -83,23 +84,26 @@ class Scene:
         56 us against 79 us for ``performCollisionDetection`` and the contact list, with the same answer
         on 2000 poses around the demonstration (the hub first: 82 us). With ``moving_parts``
         (``build_scene(split_object_checks=True)``) the groups are checked one by one, the last one found in
-        collision first, and the check stops at the first hit: the same pairs, the same answer."""
+        collision first, and the check stops at the first hit: the same pairs, the same answer, for 30-40 %
+        of the time where samples collide. After ``FREE_RUN_WHOLE_CHECK`` free answers in a row (the object
+        in the open, where a group-by-group check only adds calls) the whole object is checked again, until
+        the next hit."""
         pb.resetBasePositionAndOrientation(self.moving, p, q, physicsClientId=self.client)
         depth = -self.penetration_tol_m
         parts, env = self.moving_parts, self.env
-        if not parts:
-            for e in env:
-                if pb.getClosestPoints(self.moving, e, depth, physicsClientId=self.client):
-                    return True
-            return False
-        for i, b in enumerate(parts):
-            pb.resetBasePositionAndOrientation(b, p, q, physicsClientId=self.client)
-            for e in env:
-                if pb.getClosestPoints(b, e, depth, physicsClientId=self.client):
+        hit = False
+        if not parts or self._free_run >= FREE_RUN_WHOLE_CHECK:
+            hit = any(pb.getClosestPoints(self.moving, e, depth, physicsClientId=self.client) for e in env)
+        else:
+            for i, b in enumerate(parts):
+                pb.resetBasePositionAndOrientation(b, p, q, physicsClientId=self.client)
+                if any(pb.getClosestPoints(b, e, depth, physicsClientId=self.client) for e in env):
                     if i:
                         parts.insert(0, parts.pop(i))
-                    return True
-        return False
+                    hit = True
+                    break
+        self._free_run = 0 if hit else self._free_run + 1
+        return hit
 
     def object_clearance_pq(self, p, q, max_m: float) -> float:
         """Distance (m) from the object to the environment, capped at ``max_m``; <= 0 when touching or
@@ -121,6 +125,8 @@ class Scene:
 
 
 CHECKING_BREAKING_THRESHOLD_M = 1e-4
+#: object checks found free in a row after which Scene.object_in_collision_pq checks the whole object
+FREE_RUN_WHOLE_CHECK = 8
 PEDESTAL_HALF_M = (0.13, 0.13)  # the footprint of the stand under a raised robot base
 
 
