@@ -390,7 +390,7 @@ class _JobFeed:
         self.lock = threading.Lock()
         self.futures: list = []
         self.error: BaseException | None = None
-        self.pool: ProcessPoolExecutor | None = None
+        self.submit = None  # ExplorationWorkers.submit, once the helpers run
 
     def take(self):
         with self.lock:
@@ -405,7 +405,7 @@ class _JobFeed:
         if job is None:
             return
         try:
-            f = self.pool.submit(_worker_run, job)
+            f = self.submit(_worker_run, job)
         except BaseException as e:  # a broken pool: the main loop reports it
             self.error = e
             return
@@ -513,8 +513,7 @@ def _run_jobs(workers: ExplorationWorkers, jobs: list, on_batch) -> None:
 
     def start_helpers():
         workers.start_helpers()
-        feed.pool = workers.pool
-        workers._submitted = True
+        feed.submit = workers.submit
         for _ in range(workers.n_helpers):
             feed.feed()
 
@@ -534,7 +533,7 @@ def _run_jobs(workers: ExplorationWorkers, jobs: list, on_batch) -> None:
             # hang demonstration reaches its passage only at the end)
             t_now = time.perf_counter()
             last_s, t_last = t_now - t_last, t_now
-            if feed.pool is None and workers.n_helpers and last_s * (len(jobs) - feed.next) > workers.min_work_s:
+            if feed.submit is None and workers.n_helpers and last_s * (len(jobs) - feed.next) > workers.min_work_s:
                 start_helpers()
             collect([f for f in list(feed.futures) if f.done() and f not in seen])
         while done < len(jobs):
