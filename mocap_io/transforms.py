@@ -15,7 +15,7 @@ __all__ = [
     "quat_to_matrix", "matrix_to_quat", "pose_from_pq", "pq_from_pose", "make_pose", "inv_pose",
     "rpy_to_matrix", "matrix_to_rpy", "axis_angle_matrix", "rotvec_to_matrix", "matrix_to_rotvec",
     "quat_continuous", "quat_premultiply", "linear_columns", "R_ZUP_FROM_YUP", "translation", "rotation_angle",
-    "wrap_to_pi", "wrap_near", "axis_angle_matrices",
+    "wrap_to_pi", "wrap_near", "axis_angle_matrices", "rpy_from_entries",
 ]
 
 #: Rotation taking Y-up coordinates (Motive's default world) to our Z-up world: +90 deg about x.
@@ -233,13 +233,24 @@ def _matrix_to_rpy_1(R) -> np.ndarray:
     return np.array([0.0, p, np.arctan2(-R[0, 1], R[1, 1])])
 
 
+def rpy_from_entries(r00, r10, r20, r21, r22, r01, r11) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Roll, pitch, yaw (arrays) of rotation matrices given by the entries the angles read (arrays of one
+    shape; ``r01`` and ``r11`` are used only at the pitch singularity), with :func:`matrix_to_rpy`'s
+    convention there (roll = 0). For callers that get these entries without forming the matrices."""
+    s = np.clip(-r20, -1.0, 1.0)
+    roll = np.arctan2(r21, r22)
+    yaw = np.arctan2(r10, r00)
+    lock = np.abs(s) >= 1.0 - 1e-12
+    if lock.any():
+        roll = np.where(lock, 0.0, roll)
+        yaw = np.where(lock, np.arctan2(-r01, r11), yaw)
+    return roll, np.arcsin(s), yaw
+
+
 def _matrices_to_rpy(R: np.ndarray) -> np.ndarray:
     """Vectorised :func:`_matrix_to_rpy_1` for (N, 3, 3) (same gimbal-lock convention)."""
-    s = np.clip(-R[:, 2, 0], -1.0, 1.0)
-    lock = np.abs(s) >= 1.0 - 1e-12
-    roll = np.where(lock, 0.0, np.arctan2(R[:, 2, 1], R[:, 2, 2]))
-    yaw = np.where(lock, np.arctan2(-R[:, 0, 1], R[:, 1, 1]), np.arctan2(R[:, 1, 0], R[:, 0, 0]))
-    return np.stack([roll, np.arcsin(s), yaw], axis=1)
+    return np.stack(rpy_from_entries(R[:, 0, 0], R[:, 1, 0], R[:, 2, 0], R[:, 2, 1], R[:, 2, 2], R[:, 0, 1],
+                                     R[:, 1, 1]), axis=1)
 
 
 def matrix_to_rpy(R: np.ndarray) -> np.ndarray:

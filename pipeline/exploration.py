@@ -19,6 +19,7 @@ import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -565,13 +566,9 @@ def explore(task, T_ref_demo: np.ndarray, pose_tsr: TSR, clearance_m: float,
         if progress:
             progress(len(results), n)
 
-    if workers is None:
-        with ExplorationWorkers(task, cfg) as own:
-            _run_jobs(own, jobs, on_batch)
-            n_proc = own.n_processes
-    else:
-        _run_jobs(workers, jobs, on_batch)
-        n_proc = workers.n_processes
+    with ExplorationWorkers(task, cfg) if workers is None else nullcontext(workers) as w:
+        _run_jobs(w, jobs, on_batch)
+        n_proc = w.n_processes
     poses = [results[i] for i in range(n)]
     return ExplorationResult(poses=poses, ratios=np.array([p.ratio for p in poses]),
                              n_checks=sum(p.n_checks for p in poses), wall_time_s=time.perf_counter() - t0,

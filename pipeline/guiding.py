@@ -104,7 +104,6 @@ def guiding_tsr(core: np.ndarray, connected: np.ndarray, samples: np.ndarray, rn
     mid = [0.5 * sum(angle_arc(Ccore0[:, k])) for k in (3, 5)]
     arc_lo = np.array([mid[0] - np.pi, 0.0, mid[1] - np.pi])
     Ccore = frame_coordinates(core, R_f, origin, arc_lo)
-    clo, chi = _box(Ccore)
     Cc = frame_coordinates(connected, R_f, origin, arc_lo) if len(connected) else np.zeros((0, 6))
     Cs = frame_coordinates(samples, R_f, origin, arc_lo) if len(samples) else np.zeros((0, 6))
     lo, hi = shrink_to_feasible(Ccore, Cc, Cs, cfg.inside_ratio)

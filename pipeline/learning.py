@@ -246,15 +246,14 @@ def examine_demonstration(task, T_ref_path: np.ndarray, scene=None) -> tuple[Cle
     when known), and how deep the demonstrated poses go into the geometry, in ``scene`` (a checking scene
     of ``task``) or a scene of its own. A decomposition that strays more than a tenth of the clearance is
     warned of."""
-    if scene is not None:
-        est = tightest_clearance(scene, T_ref_path, (task.T_ref_start, task.T_ref_goal))
-        contact = demo_contact(scene, T_ref_path, est.clearance_m)
-    else:
+    if scene is None:
         client = pb.connect(pb.DIRECT)
         try:
             return examine_demonstration(task, T_ref_path, build_scene(task, client))
         finally:
             pb.disconnect(client)
+    est = tightest_clearance(scene, T_ref_path, (task.T_ref_start, task.T_ref_goal))
+    contact = demo_contact(scene, T_ref_path, est.clearance_m)
     for rep in task.decomposition:
         if rep.deviation_m > est.clearance_m / 10:
             log.warning("%s: the convex pieces stray %.3f mm from the mesh, more than a tenth of the tightest "

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mocap_io.transforms import make_pose, rotvec_to_matrix
+from mocap_io.transforms import make_pose, rotvec_to_matrix, rpy_from_entries
 from .tsr import TSR
 
 __all__ = ["RVDConfig", "angle_arc", "arc_widths", "euler_box", "rpy_box_widths", "euler_box_volumes",
@@ -74,16 +74,11 @@ def rpy_box_widths(R_f: np.ndarray, R: np.ndarray) -> np.ndarray:
     they read (seven at the pitch singularity), all frames and rotations in one matrix product: RVD calls
     this on 32 frames at a time, and the (m, n) stack of 3 x 3 products took half of its time."""
     M = np.tensordot(R_f, R, axes=([1], [1]))  # (m, 3, n, 3): M[a, i, b, j] = (R_f[a]^T R[b])[i, j]
-    s = np.clip(-M[:, 2, :, 0], -1.0, 1.0)
-    roll = np.arctan2(M[:, 2, :, 1], M[:, 2, :, 2])
-    yaw = np.arctan2(M[:, 1, :, 0], M[:, 0, :, 0])
-    lock = np.abs(s) >= 1.0 - 1e-12
-    if lock.any():  # matrix_to_rpy's convention at the singularity
-        roll = np.where(lock, 0.0, roll)
-        yaw = np.where(lock, np.arctan2(-M[:, 0, :, 1], M[:, 1, :, 1]), yaw)
+    roll, pitch, yaw = rpy_from_entries(M[:, 0, :, 0], M[:, 1, :, 0], M[:, 2, :, 0], M[:, 2, :, 1], M[:, 2, :, 2],
+                                        M[:, 0, :, 1], M[:, 1, :, 1])
     arcs = arc_widths(np.concatenate([roll, yaw]))  # roll's and yaw's in one sort
     m = len(R_f)
-    return np.stack([arcs[:m], np.ptp(np.arcsin(s), axis=1), arcs[m:]], axis=1)
+    return np.stack([arcs[:m], np.ptp(pitch, axis=1), arcs[m:]], axis=1)
 
 
 def euler_box_volumes(R_f: np.ndarray, R: np.ndarray) -> np.ndarray:

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pipeline.bullet import closest_distance, pb
-from mocap_io.transforms import make_pose, pq_from_pose, quat_to_matrix
+from mocap_io.transforms import pq_from_pose
 from robots.collision import PyBulletArmChecker
 from robots.robot import Robot
 from robots.robot_file import resolve_robot
@@ -144,19 +144,17 @@ def pedestal(client: int, T_world_base: np.ndarray) -> int | None:
     return pb.createMultiBody(0, col, vis, basePosition=p.tolist(), baseOrientation=q.tolist(), physicsClientId=client)
 
 
-def _object_parts(client: int, body: Body, moving: int) -> list[int]:
-    """Collision-only static bodies, one per piece group of ``body`` (none for a body of one group), at the
-    moving body's pose, with collision filters that keep them out of every contact query but
+def _object_parts(client: int, body: Body, T_world_body: np.ndarray) -> list[int]:
+    """Collision-only static bodies, one per piece group of ``body`` (none for a body of one group), at
+    ``T_world_body``, with collision filters that keep them out of every contact query but
     ``getClosestPoints`` (which ignores filters)."""
     groups = piece_groups(body.pieces)
     if len(groups) < 2:
         return []
-    p, q = pb.getBasePositionAndOrientation(moving, physicsClientId=client)
-    T = make_pose(quat_to_matrix(np.asarray(q)), np.asarray(p))
     parts = []
     for k, g in enumerate(groups):
         part = Body(f"{body.name}_part{k}", tuple(body.pieces[i] for i in g), body.rgba, 0.0)
-        b = create_body(client, part, T, visual=False)
+        b = create_body(client, part, T_world_body, visual=False)
         pb.setCollisionFilterGroupMask(b, -1, 0, 0, physicsClientId=client)
         parts.append(b)
     return parts
@@ -192,13 +190,14 @@ def build_scene(task: Task, client: int, with_robot: bool = False, attach: bool 
         obst.append(create_body(client, o.body, o.T_world_body))
     mg = task.moving
     mg = Body(mg.name, mg.pieces, mg.rgba, max(mg.mass_kg, 0.01))
-    moving = create_body(client, mg, task.T_world_start if task.T_ref_start is not None else task.T_world_ref)
+    T_world_moving = task.T_world_start if task.T_ref_start is not None else task.T_world_ref
+    moving = create_body(client, mg, T_world_moving)
     names = {ref: task.reference.name, moving: task.moving.name, floor: "floor"}
     names.update({b: o.name for b, o in zip(obst, task.obstacles)})
     scene = Scene(task=task, client=client, reference=ref, moving=moving, obstacles=obst, floor=floor, names=names,
                   penetration_tol_m=penetration_tol_m)
     if split_object_checks:
-        scene.moving_parts = _object_parts(client, task.moving, moving)
+        scene.moving_parts = _object_parts(client, task.moving, T_world_moving)
     if with_robot:
         spec = resolve_robot(task.robot.robot_ref)
         ped = pedestal(client, task.T_world_base)
