@@ -1,5 +1,5 @@
 """Learning object orientation constraints and guiding constraints for narrow passages from one
-demonstration (Li & Berenson, ISRR 2016), as a PyBullet PR2 pipeline."""
+demonstration (Li & Berenson, ISRR 2016), as a PyBullet robot-execution pipeline for any arm."""
 from pathlib import Path
 
 from setuptools import find_packages, setup
@@ -9,7 +9,7 @@ HERE = Path(__file__).resolve().parent
 setup(
     name="lfd-narrow-passages",
     version="0.1.0",
-    description="Guiding constraints for narrow passages from one demonstration (Li & Berenson 2016) on a PyBullet PR2",
+    description="Guiding constraints for narrow passages from one demonstration (Li & Berenson 2016): learn, plan and execute on PyBullet robots",
     long_description=(HERE / "README.md").read_text(encoding="utf-8"),
     long_description_content_type="text/markdown",
     python_requires=">=3.11",
@@ -18,7 +18,7 @@ setup(
         "tasks": ["*/task.toml", "*/demo.csv", "*/demo_truth.json", "models/*.obj", "examples/*/*"],
         "robots": ["*.toml", "data/*.json", "data/*.npz"],
         "pipeline.benchmarks": ["data/*.json"],
-        "pipeline.cli.templates": ["*.toml"],
+        "tasks.templates": ["*.toml"],
     },
     include_package_data=True,
     install_requires=[
@@ -39,6 +39,7 @@ setup(
         "polars>=1.0",
         "tqdm>=4.60",
         "pyyaml>=6",
+        "tomlkit>=0.12",
         "rerun-sdk>=0.46",
         "trimesh>=4.0",
         "rtree>=1.0",

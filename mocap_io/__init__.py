@@ -11,7 +11,7 @@ from importlib import import_module
 
 _EXPORTS = {
     "read": "_dispatch", "detect_format": "_dispatch", "FORMATS": "_dispatch",
-    "read_motive": "motive", "write_motive": "motive", "read_vicon": "vicon", "read_qualisys": "qualisys",
+    "read_motive": "motive", "write_motive": "motive_writer", "read_vicon": "vicon", "read_qualisys": "qualisys",
     "read_ros1": "ros", "read_ros2": "ros", "read_tum": "tum", "write_canonical": "canonical",
     "Take": "take", "TakeMetadata": "take", "RigidBodyTrack": "take", "MocapFormatError": "errors",
 }

@@ -6,7 +6,9 @@ import logging
 import os
 import sys
 
-from . import FORMATS, MocapFormatError, read, write_canonical
+from mocap_io import FORMATS, MocapFormatError, read, write_canonical
+
+__all__ = ["main"]
 
 EPILOG = """examples:
   python -m mocap_io info take.csv

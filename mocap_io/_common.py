@@ -16,10 +16,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._table import first_out_of_range
-from .errors import MocapFormatError
-from .take import RigidBodyTrack
-from .transforms import R_ZUP_FROM_YUP, linear_columns, matrix_to_quat, quat_continuous, quat_premultiply
+from mocap_io._table import first_out_of_range
+from mocap_io.errors import MocapFormatError
+from mocap_io.take import RigidBodyTrack
+from mocap_io.transforms import R_ZUP_FROM_YUP, linear_columns, matrix_to_quat, quat_continuous, quat_premultiply
+
+__all__ = ["UNIT_SCALE", "MAX_FRAME", "MAX_ABS_TIME_S", "MAX_ABS_POSITION_M", "check_args",
+           "fixed_units", "no_rows", "frame_numbers", "check_times", "times_from_column", "frame_jumps",
+           "drop_repeats", "up_rotation", "check_positions", "rate_hz", "make_track", "markers_to_world",
+           "unit_from_label", "unique_names"]
 
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 #: Largest frame number accepted.

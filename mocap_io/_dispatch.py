@@ -3,14 +3,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ._table import Source
-from .errors import MocapFormatError
-from .motive import read_motive
-from .qualisys import read_qualisys
-from .ros import read_ros1, read_ros2
-from .take import Take
-from .tum import read_tum
-from .vicon import VICON_SECTIONS, read_vicon
+from mocap_io._table import Source
+from mocap_io.errors import MocapFormatError
+from mocap_io.motive import read_motive
+from mocap_io.qualisys import read_qualisys
+from mocap_io.ros import read_ros1, read_ros2
+from mocap_io.take import Take
+from mocap_io.tum import read_tum
+from mocap_io.vicon import VICON_SECTIONS, read_vicon
 
 __all__ = ["read", "detect_format", "FORMATS"]
 

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 
-from .atomic import atomic_write_with
-from .take import Take
+from mocap_io.atomic import atomic_write_with
+from mocap_io.take import Take
 
 __all__ = ["write_canonical", "CANONICAL_HEADER"]
 

@@ -1,12 +1,13 @@
-"""One exception type for every malformed input file, inside the project's hierarchy (:mod:`pipeline.errors`)."""
-from __future__ import annotations
+"""One exception type for every malformed input file.
 
-from pipeline.errors import InputError
+:mod:`mocap_io` imports nothing of the project, so its error is a plain :class:`ValueError`; the pipeline
+treats it as bad input (:data:`pipeline.core.errors.BAD_INPUT`)."""
+from __future__ import annotations
 
 __all__ = ["MocapFormatError"]
 
 
-class MocapFormatError(InputError):
+class MocapFormatError(ValueError):
     """A file that cannot be read as the mocap export it claims to be.
 
     ``str(err)`` is one line naming the file, the row (1-based, as a spreadsheet shows it) when known,

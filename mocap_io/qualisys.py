@@ -10,11 +10,11 @@ import re
 
 import numpy as np
 
-from ._common import (UNIT_SCALE, check_args, drop_repeats, fixed_units, frame_jumps, frame_numbers, make_track,
+from mocap_io._common import (UNIT_SCALE, check_args, drop_repeats, fixed_units, frame_jumps, frame_numbers, make_track,
                       no_rows, rate_hz, times_from_column, unique_names)
-from ._table import Source, read_numeric
-from .errors import MocapFormatError
-from .take import Take, TakeMetadata
+from mocap_io._table import Source, read_numeric
+from mocap_io.errors import MocapFormatError
+from mocap_io.take import Take, TakeMetadata
 
 __all__ = ["read_qualisys"]
 
@@ -57,18 +57,8 @@ def _groups(head: list[str]) -> list[dict[str, int]]:
     return groups
 
 
-def read_qualisys(path, units: str | None = None, up: str = "z") -> Take:
-    """Read a QTM 6D TSV export. Times come from its ``Time`` column; positions are millimetres (the
-    format's fixed unit: ``units`` may only confirm it)."""
-    check_args(units, up)
-    src = Source.open(path)
-    path = src.path
-    fixed_units(path, units, "mm", "Qualisys 6D TSV positions")
-    meta, head_row, data_offset, head = _header(src)
-    if "DATA_INCLUDED" not in meta and "BODY_NAMES" not in meta:
-        raise MocapFormatError(path, "not a Qualisys QTM 6D TSV export (no DATA_INCLUDED / BODY_NAMES)", row=1)
-    rate = rate_hz(path, (meta.get("FREQUENCY") or [""])[0], "FREQUENCY", row=1)
-    included = " ".join(meta.get("DATA_INCLUDED", [])).upper()
+def _bodies(path, meta: dict, head: list, head_row: int, included: str) -> tuple[list, list, list[str]]:
+    """The bodies' names, their column groups and notes: none in an export without 6D data."""
     groups = _groups(head)
     names = [n for n in meta.get("BODY_NAMES", []) if n]
     notes: list[str] = []
@@ -82,6 +72,22 @@ def read_qualisys(path, units: str | None = None, up: str = "z") -> Take:
         missing = [f for f in _BODY_FIELDS if f not in g]
         if missing:
             raise MocapFormatError(path, f"body {name!r} lacks columns {', '.join(missing)}", row=head_row)
+    return names, groups, notes
+
+
+def read_qualisys(path, units: str | None = None, up: str = "z") -> Take:
+    """Read a QTM 6D TSV export. Times come from its ``Time`` column; positions are millimetres (the
+    format's fixed unit: ``units`` may only confirm it)."""
+    check_args(units, up)
+    src = Source.open(path)
+    path = src.path
+    fixed_units(path, units, "mm", "Qualisys 6D TSV positions")
+    meta, head_row, data_offset, head = _header(src)
+    if "DATA_INCLUDED" not in meta and "BODY_NAMES" not in meta:
+        raise MocapFormatError(path, "not a Qualisys QTM 6D TSV export (no DATA_INCLUDED / BODY_NAMES)", row=1)
+    rate = rate_hz(path, (meta.get("FREQUENCY") or [""])[0], "FREQUENCY", row=1)
+    included = " ".join(meta.get("DATA_INCLUDED", [])).upper()
+    names, groups, notes = _bodies(path, meta, head, head_row, included)
     frame_col = head.index("Frame") if "Frame" in head else None
     time_col = head.index("Time") if "Time" in head else None
     cols = sorted({c for c in (frame_col, time_col) if c is not None} | {j for g in groups for j in g.values()})

@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .transforms import pose_from_pq
+from mocap_io.transforms import pose_from_pq
 
 __all__ = ["RigidBodyTrack", "TakeMetadata", "Take"]
 

@@ -14,8 +14,8 @@ from scipy.spatial.transform import Rotation
 __all__ = [
     "quat_to_matrix", "matrix_to_quat", "pose_from_pq", "pq_from_pose", "make_pose", "inv_pose",
     "rpy_to_matrix", "matrix_to_rpy", "axis_angle_matrix", "rotvec_to_matrix", "matrix_to_rotvec",
-    "quat_continuous", "quat_premultiply", "linear_columns", "R_ZUP_FROM_YUP", "translation", "rotation_angle",
-    "wrap_to_pi", "wrap_near", "axis_angle_matrices", "rpy_from_entries",
+    "quat_continuous", "quat_premultiply", "quat_mul_scalar", "linear_columns", "R_ZUP_FROM_YUP", "translation", "rotation_angle",
+    "wrap_to_pi", "wrap_near", "axis_angle_matrices", "rpy_from_entries", "RPY_LOCK_SIN",
 ]
 
 #: Rotation taking Y-up coordinates (Motive's default world) to our Z-up world: +90 deg about x.
@@ -223,11 +223,16 @@ def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
     return Rotation.from_euler("xyz", rpy.reshape(-1, 3)).as_matrix().reshape(rpy.shape[:-1] + (3, 3))
 
 
+#: roll-pitch-yaw's gimbal lock: where |sin(pitch)| = |R[2, 0]| reaches this, only yaw -/+ roll is defined and
+#: roll is reported as 0 (every rpy conversion of the project uses this one definition)
+RPY_LOCK_SIN = 1.0 - 1e-12
+
+
 def _matrix_to_rpy_1(R) -> np.ndarray:
     s = -float(R[2, 0])
     s = 1.0 if s > 1.0 else (-1.0 if s < -1.0 else s)
     p = np.arcsin(s)
-    if abs(s) < 1.0 - 1e-12:
+    if abs(s) < RPY_LOCK_SIN:
         return np.array([np.arctan2(R[2, 1], R[2, 2]), p, np.arctan2(R[1, 0], R[0, 0])])
     # gimbal lock: only yaw -/+ roll is defined; report roll = 0
     return np.array([0.0, p, np.arctan2(-R[0, 1], R[1, 1])])
@@ -240,7 +245,7 @@ def rpy_from_entries(r00, r10, r20, r21, r22, r01, r11) -> tuple[np.ndarray, np.
     s = np.clip(-r20, -1.0, 1.0)
     roll = np.arctan2(r21, r22)
     yaw = np.arctan2(r10, r00)
-    lock = np.abs(s) >= 1.0 - 1e-12
+    lock = np.abs(s) >= RPY_LOCK_SIN
     if lock.any():
         roll = np.where(lock, 0.0, roll)
         yaw = np.where(lock, np.arctan2(-r01, r11), yaw)
@@ -289,6 +294,15 @@ def rotation_angle(R: np.ndarray) -> np.ndarray:
     R = np.asarray(R, dtype=float)
     c = (np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0
     return np.arccos(np.clip(c, -1.0, 1.0))
+
+
+def quat_mul_scalar(a, b) -> tuple:
+    """The Hamilton product ``a * b`` of two xyzw quaternions given as 4 floats each, as a tuple (scalar
+    code, for loops that run per step, where numpy's call overhead would dominate)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
 
 
 def quat_premultiply(a_xyzw: np.ndarray, q_xyzw: np.ndarray) -> np.ndarray:

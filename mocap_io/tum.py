@@ -7,10 +7,10 @@ import re
 
 import numpy as np
 
-from ._common import check_args, check_times, drop_repeats, fixed_units, make_track, no_rows
-from ._table import Source, read_numeric
-from .errors import MocapFormatError
-from .take import Take, TakeMetadata
+from mocap_io._common import check_args, check_times, drop_repeats, fixed_units, make_track, no_rows
+from mocap_io._table import Source, read_numeric
+from mocap_io.errors import MocapFormatError
+from mocap_io.take import Take, TakeMetadata
 
 __all__ = ["read_tum"]
 

@@ -9,12 +9,12 @@ import re
 
 import numpy as np
 
-from ._common import (UNIT_SCALE, check_args, drop_repeats, frame_jumps, frame_numbers, make_track, markers_to_world,
+from mocap_io._common import (UNIT_SCALE, check_args, drop_repeats, frame_jumps, frame_numbers, make_track, markers_to_world,
                       no_rows, rate_hz, unique_names, unit_from_label)
-from ._table import Source, read_numeric
-from .errors import MocapFormatError
-from .take import Take, TakeMetadata
-from .transforms import rotvec_to_matrix
+from mocap_io._table import Source, read_numeric
+from mocap_io.errors import MocapFormatError
+from mocap_io.take import Take, TakeMetadata
+from mocap_io.transforms import rotvec_to_matrix
 
 __all__ = ["read_vicon", "VICON_SECTIONS"]
 

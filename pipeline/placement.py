@@ -16,13 +16,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from mocap_io.transforms import make_pose, rpy_to_matrix
-from pipeline.bullet import pb
+from pipeline.core.bullet import pb
 from robots.collision import PyBulletArmChecker
 from tasks.reach import comfort, start_goal_configurations
 from tasks.scene import build_scene, pedestal
-from .learning import LearnedConstraints
-from .plan_stage import plan_task, settled_task
-from .planning import CBiRRTConfig, PlanStatus
+from pipeline.learning.learn import LearnedConstraints
+from pipeline.plan_stage import plan_task, settled_task
+from pipeline.planning import CBiRRTConfig, PlanStatus
 
 __all__ = ["PlacementConfig", "PlacementResult", "place_robot"]
 

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import multiprocessing as mp
 import queue
 import time
 from dataclasses import asdict, dataclass
@@ -15,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.bullet import pb
+from pipeline.core.bullet import pb
 from mocap_io.atomic import atomic_write_json, atomic_write_npz
 from mocap_io.transforms import inv_pose, wrap_near, wrap_to_pi
 from robots.kinematics import IKConfig
@@ -23,10 +22,11 @@ from tasks import build_scene
 from tasks.reach import start_goal_configurations, why_unreachable
 from tasks.clearance import MIN_CLEARANCE_M, settle_free, tightest_clearance
 from tasks.scene import object_radius
-from .errors import PlanningError
-from .learning import LearnedConstraints
-from .planning import CBiRRTConfig, PlanningProblem, PlanResult, PlanStatus
-from .planning.api import Method, as_method, is_applicable, not_applicable, plan, validated
+from pipeline.core.processes import helper_context
+from pipeline.core.errors import PlanningError
+from pipeline.learning.learn import LearnedConstraints
+from pipeline.planning import CBiRRTConfig, PlanningProblem, PlanResult, PlanStatus
+from pipeline.planning.api import Method, as_method, is_applicable, not_applicable, plan, validated
 
 __all__ = ["TaskPlan", "problem_for_task", "tilt_requirement", "plan_task", "race", "RACE_ENTRANTS",
            "plan_summary", "write_plan"]
@@ -222,7 +222,7 @@ def plan_task(task, learned: LearnedConstraints | None, method: str | Method = M
 
 
 def _entrant(task, learned, method: Method, cfg: CBiRRTConfig, seed: int, q_start, q_goals,
-             out: "mp.Queue") -> None:
+             out) -> None:
     """One entrant of the race, in its own process: plans the task and reports (method, status, path,
     time, reason, stats) on ``out``."""
     try:
@@ -256,12 +256,12 @@ def race(task, learned: LearnedConstraints | None, problem: PlanningProblem, rng
     the first valid path. The learned constraints may exclude every solution (a wrong demonstration); the
     conventional planner is probabilistically complete, the guided one fast: together, both.
 
-    Each entrant runs in its own process (spawn start method: each has its own PyBullet client) on the
-    task, the learned constraints and the problem's start and goal configurations; its path is validated
+    Each entrant runs in its own process (started by :func:`pipeline.core.processes.helper_context`; each
+    builds its own PyBullet client) on the task, the learned constraints and the problem's start and goal configurations; its path is validated
     in the child. Returns the first success, or every entrant's reason when all fail."""
     entrants = [m for m in entrants if is_applicable(problem, m)]
     t0 = time.perf_counter()
-    ctx = mp.get_context("spawn")
+    ctx = helper_context()
     out = ctx.Queue()
     seeds = rng.integers(0, 2**31 - 1, len(entrants))
     procs = [ctx.Process(target=_entrant, daemon=True,

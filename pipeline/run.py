@@ -1,6 +1,6 @@
 """The whole pipeline for one task: import -> filter -> align -> learn -> plan -> retime -> execute (with
 video), every artefact written atomically into one folder, and a report with per-stage timings. The
-learned constraints come from the stage cache (:mod:`pipeline.cache`).
+learned constraints come from the stage cache (:mod:`pipeline.learning.cache`).
 """
 from __future__ import annotations
 
@@ -13,29 +13,29 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline.bullet import pb
+from pipeline.core.bullet import pb
 from mocap_io.atomic import atomic_write_json, atomic_write_npz, atomic_write_text
 from mocap_io.transforms import make_pose, rpy_to_matrix
 from tasks import Task, demo_path, resolve_task, with_demo_endpoints
-from .cache import LearnSettings, cached_learn
-from .demonstration import load_demonstration
-from .errors import PipelineError, StageError
-from .execution import ExecConfig, ExecutionMetrics, execute
-from .html_report import write_run_page
-from .plan_stage import plan_task
-from .planning import CBiRRTConfig, Method, PlanStatus, object_pose, uses_pose_constraint, validate_path
-from .plots import plot_ratio, plot_tsrs
-from .recording import write_recording
-from .retiming import RetimeConfig, Retimer, Trajectory, retime
-from .sources import git_commit
+from pipeline.learning.cache import LearnSettings, cached_learn
+from pipeline.learning.demonstration import load_demonstration
+from pipeline.core.errors import PipelineError, StageError
+from pipeline.execution import ExecConfig, ExecutionMetrics, execute
+from pipeline.outputs.html_report import write_run_page
+from pipeline.plan_stage import plan_task
+from pipeline.planning import CBiRRTConfig, Method, PlanStatus, object_pose, uses_pose_constraint, validate_path
+from pipeline.outputs.plots import plot_ratio, plot_tsrs
+from pipeline.outputs.recording import write_recording
+from pipeline.execution.retiming import RetimeConfig, Retimer, Trajectory, retime
+from pipeline.core.sources import git_commit
 
-__all__ = ["Stage", "RunConfig", "PlanningSummary", "RetimingSummary", "ExecutionSummary", "RunReport",
+__all__ = ["RunStage", "RunConfig", "PlanningSummary", "RetimingSummary", "ExecutionSummary", "RunReport",
            "run_task"]
 
 log = logging.getLogger(__name__)
 
 
-class Stage(StrEnum):
+class RunStage(StrEnum):
     """The stages of a run, in order; ``RunReport.failed_stage`` names one."""
 
     DEMONSTRATION = "demonstration"
@@ -52,7 +52,7 @@ class RunConfig:
     retimer: Retimer = Retimer.TOPPRA
     video: bool = True
     planning_timeout_s: float = 180.0
-    workers: int = 2
+    n_workers: int = 2  # exploration processes (this one and its helpers)
     fresh: bool = False
     demo: str | None = None
     moving_body: str | None = None
@@ -71,7 +71,7 @@ class RunConfig:
         return tuple(map(tuple, T))
 
     def learn_settings(self) -> LearnSettings:
-        return LearnSettings(seed=self.seed, workers=self.workers, moving_body=self.moving_body,
+        return LearnSettings(seed=self.seed, n_workers=self.n_workers, moving_body=self.moving_body,
                              reference_body=self.reference_body, fresh=self.fresh)
 
 
@@ -113,7 +113,7 @@ class RunReport:
     commit: str = ""
     world_error: dict | None = None  # {"mm": (dx, dy, dz), "deg": (r, p, y)} when execution had one
     success: bool = False
-    failed_stage: Stage | None = None
+    failed_stage: RunStage | None = None
     reason: str = ""
     timings_s: dict = field(default_factory=dict)
     artefacts: dict = field(default_factory=dict)
@@ -127,9 +127,9 @@ class _Clock:
     """Which stage is running, and the seconds each took (into ``rep.timings_s``)."""
 
     def __init__(self, rep: RunReport):
-        self.rep, self.stage, self.t0 = rep, Stage.DEMONSTRATION, time.perf_counter()
+        self.rep, self.stage, self.t0 = rep, RunStage.DEMONSTRATION, time.perf_counter()
 
-    def start(self, stage: Stage) -> None:
+    def start(self, stage: RunStage) -> None:
         self.stage, self.t0 = stage, time.perf_counter()
 
     def stop(self) -> float:
@@ -140,7 +140,7 @@ class _Clock:
 def _demonstration(task, cfg: RunConfig, clock: _Clock, say):
     demo_file = Path(cfg.demo) if cfg.demo else demo_path(task)
     if not demo_file.exists():
-        raise StageError(Stage.DEMONSTRATION, f"{demo_file}: no such file")
+        raise StageError(RunStage.DEMONSTRATION, f"{demo_file}: no such file")
     demo = load_demonstration(task, cfg.demo, cfg.moving_body, cfg.reference_body)
     s = clock.stop()
     say(f"[1/5] demonstration: {len(demo)} poses over {demo.times_s[-1] - demo.times_s[0]:.1f} s from "
@@ -179,12 +179,12 @@ def _plan_and_retime(task, learned, cfg: RunConfig, out: Path, rep: RunReport, c
         res, prob = tp.result, tp.problem
         rep.planning = PlanningSummary(res.method, res.status, res.reason, round(res.time_s, 3), res.stats)
         if res.status is not PlanStatus.SUCCESS:
-            raise StageError(Stage.PLAN, res.reason)
+            raise StageError(RunStage.PLAN, res.reason)
         atomic_write_npz(out / "path.npz", path=res.path)
         rep.artefacts["path"] = str(out / "path.npz")
         clock.stop()
         say(f"[3/5] plan: {res.method} found a validated path of {len(res.path)} waypoints in {res.time_s:.1f} s")
-        clock.start(Stage.RETIME)
+        clock.start(RunStage.RETIME)
         cons = tuple(prob.constraints) if uses_pose_constraint(cfg.method) else ()
 
         def corridor(q):
@@ -229,7 +229,7 @@ def _execute(task, learned, traj: Trajectory, planned_T, cfg: RunConfig, out: Pa
         + (f", max tilt {m.max_tilt_deg:.1f} deg" if m.max_tilt_deg is not None else "")
         + (f"; video {ex.n_frames} frames ({ex.video_codec})" if ex.video else ""))
     if not ex.success:
-        raise StageError(Stage.EXECUTE, ex.reason)
+        raise StageError(RunStage.EXECUTE, ex.reason)
 
 
 def run_task(task_spec: str | Path | Task, out_dir: Path, cfg: RunConfig = RunConfig(), say=print,
@@ -249,16 +249,16 @@ def run_task(task_spec: str | Path | Task, out_dir: Path, cfg: RunConfig = RunCo
     learned = None
     try:
         demo, demo_file = _demonstration(task, cfg, clock, say)
-        clock.start(Stage.LEARN)
+        clock.start(RunStage.LEARN)
         learned = _learn(task, demo, demo_file, cfg, out, rep, clock, say, bar)
         task = with_demo_endpoints(task, learned.T_ref_obj, demo.T_tool_object)
-        clock.start(Stage.PLAN)
+        clock.start(RunStage.PLAN)
         traj, planned_T = _plan_and_retime(task, learned, cfg, out, rep, clock, say)
-        clock.start(Stage.EXECUTE)
+        clock.start(RunStage.EXECUTE)
         _execute(task, learned, traj, planned_T, cfg, out, rep, clock, say, bar)
         rep.success = True
     except StageError as e:
-        rep.failed_stage, rep.reason = Stage(e.stage), e.reason
+        rep.failed_stage, rep.reason = RunStage(e.stage), e.reason
         raise
     except PipelineError as e:
         rep.failed_stage, rep.reason = clock.stage, str(e)

@@ -13,10 +13,10 @@ from typing import Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
-from pipeline.bullet import closest_distance, pb
+from pipeline.core.bullet import closest_distance, pb
 from mocap_io.transforms import pq_from_pose
-from .robot import Robot
-from .self_collision import MeshConfirmer, arm_links, collision_links, self_collision_pairs
+from robots.robot import Robot
+from robots.self_collision import MeshConfirmer, arm_links, collision_links, self_collision_pairs
 
 __all__ = ["CollisionChecker", "Contact", "PyBulletArmChecker"]
 

@@ -22,7 +22,7 @@ import pinocchio as pin
 from scipy.linalg.lapack import dposv as _posv
 
 from mocap_io.transforms import wrap_to_pi
-from pipeline.errors import ModelError
+from pipeline.core.errors import ModelError
 
 __all__ = ["ArmKinematics", "JointLimits", "IKConfig", "IKResult", "revolute_xml"]
 
@@ -47,9 +47,8 @@ class IKConfig:
     inner_rot_tol_rad: float = 1e-4
     null_gain: float = 0.0  # > 0: pull towards mid-range in the Jacobian's null space (avoids limits)
     stall_iters: int = 5  # restart when the error shrank by < 2 % over this many iterations
-    # a restart starts inside the middle of each joint's range, this share of the range left out at either
-    # end: a descent that starts against a limit stalls there (measured on the Panda, 500 targets: median
-    # 0.84 -> 0.38 ms, 2.75 -> 1.83 attempts, still 100 %)
+    # a restart starts inside the middle of each joint's range, this share of the range left out at either end
+    # (docs/defaults.md)
     restart_margin: float = 0.15
 
 
@@ -123,7 +122,7 @@ class ArmKinematics(JointLimits):
 
     ``tool_link`` is a link (or frame) of the URDF, ``T_link_tool`` the tool frame in it; ``arm_joints`` the
     moving joints, root to tip; ``fixed_values`` the values of other joints (the rest are held at 0).
-    Raises :class:`~pipeline.errors.ModelError` naming the frame or joint that is missing or off the chain.
+    Raises :class:`~pipeline.core.errors.ModelError` naming the frame or joint that is missing or off the chain.
     Picklable (rebuilt from its arguments), so planners can send it to worker processes.
     """
 

@@ -6,8 +6,6 @@ collision checking, physics and pictures only.
 """
 from __future__ import annotations
 
-import hashlib
-import json
 import logging
 import re
 import xml.etree.ElementTree as ET
@@ -16,14 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.bullet import pb
-from mocap_io.atomic import atomic_write_text
+from pipeline.core.bullet import pb
+from mocap_io.atomic import atomic_write_bytes, atomic_write_text
 from mocap_io.transforms import axis_angle_matrix, inv_pose, make_pose, matrix_to_rpy, pose_from_pq, pq_from_pose, rpy_to_matrix
-from pipeline._quiet import c_stdout_silenced
-from pipeline.errors import IKError
-from pipeline.paths import user_cache_dir
-from .kinematics import ArmKinematics, IKConfig, IKResult
-from .robot_file import GripperMode, RobotSpec
+from pipeline.core.quiet import c_stdout_silenced
+from pipeline.core.diskcache import DiskCache, digest
+from robots.kinematics import ArmKinematics, IKConfig, IKResult
+from robots.robot_file import GripperMode, RobotSpec
 
 __all__ = ["Robot", "ArmModel", "ArmLimits", "DEFAULT_ACCEL_RAD_S2", "render_urdf", "frozen_urdf"]
 
@@ -46,13 +43,17 @@ class ArmLimits:
     effort: np.ndarray
 
 
+_RENDER = DiskCache("render", ".urdf")  # URDFs for rendering, their STL meshes with repaired normals
+_RENDER_MESHES = DiskCache("render_meshes", ".stl")
+_FROZEN = DiskCache("frozen_urdf", ".urdf")  # URDFs with the held joints fixed
+
 def _fix_stl_normals(src: Path, dst: Path) -> None:
     """Binary STL with its facet normals recomputed from the vertices (some files store zeros, which
     ER_TINY_RENDERER shades black)."""
     data = src.read_bytes()
     n = int(np.frombuffer(data[80:84], dtype="<u4")[0]) if len(data) >= 84 else -1
     if n < 0 or len(data) != 84 + 50 * n:  # ASCII STL: keep as it is
-        dst.write_bytes(data)
+        atomic_write_bytes(dst, data)
         return
     dt = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
     tri = np.frombuffer(data, dtype=dt, count=n, offset=84).copy()
@@ -60,30 +61,23 @@ def _fix_stl_normals(src: Path, dst: Path) -> None:
     nrm = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
     nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
     tri["n"] = nrm.astype("<f4")
-    dst.write_bytes(data[:84] + tri.tobytes())
+    atomic_write_bytes(dst, data[:84] + tri.tobytes())
 
 
 def render_urdf(urdf: Path) -> Path:
     """A URDF for rendering: ``urdf`` with its STL meshes replaced by copies with repaired normals in the
     user cache. Geometry is identical; made once per URDF."""
     text = Path(urdf).read_text()
-    tag = hashlib.sha256(text.encode()).hexdigest()[:12]
-    root = user_cache_dir(f"render_{Path(urdf).stem}_{tag}")
-    out = root / "render.urdf"
-    if out.exists():
-        return out
 
     def repl(m: re.Match) -> str:
         src = Path(m.group(1))
         if src.suffix.lower() != ".stl":
             return m.group(0)
-        target = root / hashlib.sha256(str(src).encode()).hexdigest()[:12] / src.name
-        if not target.exists():
-            target.parent.mkdir(parents=True, exist_ok=True)
-            _fix_stl_normals(src, target)
+        target, _ = _RENDER_MESHES.fetch(digest(src.read_bytes()), lambda f: _fix_stl_normals(src, f), name=src.stem)
         return f'filename="{target}"'
 
-    atomic_write_text(out, re.sub(r'filename="([^"]+)"', repl, text))
+    out, _ = _RENDER.fetch(digest(text), lambda f: atomic_write_text(f, re.sub(r'filename="([^"]+)"', repl, text)),
+                           name=Path(urdf).stem)
     return out
 
 
@@ -115,16 +109,16 @@ def frozen_urdf(urdf: Path, movable: set[str], values: dict[str, float]) -> Path
     3.4x the physics time of its 7 arm joints and 6 gripper joints alone. Made once per input, in the user
     cache."""
     text = Path(urdf).read_text()
-    key = json.dumps([text, sorted(movable), sorted((k, round(float(v), 9)) for k, v in values.items())])
-    out = user_cache_dir("frozen_urdf") / f"{Path(urdf).stem}_{hashlib.sha256(key.encode()).hexdigest()[:16]}.urdf"
-    if out.exists():
-        return out
-    root = ET.fromstring(text)
-    for j in root.iter("joint"):
-        if j.get("type") in ("revolute", "continuous", "prismatic") and j.get("name") not in movable:
-            _freeze_joint(j, float(values.get(j.get("name"), 0.0)))
-    atomic_write_text(out, ET.tostring(root, encoding="unicode"))
-    return out
+    key = digest(text, sorted(movable), sorted((k, round(float(v), 9)) for k, v in values.items()))
+
+    def make(out: Path) -> None:
+        root = ET.fromstring(text)
+        for j in root.iter("joint"):
+            if j.get("type") in ("revolute", "continuous", "prismatic") and j.get("name") not in movable:
+                _freeze_joint(j, float(values.get(j.get("name"), 0.0)))
+        atomic_write_text(out, ET.tostring(root, encoding="unicode"))
+
+    return _FROZEN.fetch(key, make, name=Path(urdf).stem)[0]
 
 
 class Robot:
@@ -267,14 +261,6 @@ class Robot:
            cfg: IKConfig = IKConfig()) -> IKResult:
         """IK of the arm to a world-frame tool pose; see :meth:`ArmKinematics.ik`."""
         return self.kin.ik(self.T_base_world @ T_world_tool, rng, q_seed=q_seed, cfg=cfg)
-
-    def ik_or_raise(self, T_world_tool: np.ndarray, rng: np.random.Generator, what: str = "the target pose",
-                    q_seed: np.ndarray | None = None, cfg: IKConfig = IKConfig()) -> np.ndarray:
-        r = self.ik(T_world_tool, rng, q_seed=q_seed, cfg=cfg)
-        if not r.success:
-            raise IKError(f"IK failed for {what}: {r.pos_err_m * 100:.1f} cm and {np.degrees(r.rot_err_rad):.1f} deg "
-                          f"outside the reach of the {self.name} arm ({r.attempts} attempts)")
-        return r.q
 
     def model(self) -> "ArmModel":
         """The arm as a world-frame ``RobotModel`` (see :mod:`pipeline.planning.problem`)."""

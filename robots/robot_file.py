@@ -16,7 +16,7 @@ import hashlib
 import importlib.metadata
 import logging
 import re
-import tomllib
+
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
@@ -25,10 +25,11 @@ from pathlib import Path
 import numpy as np
 
 from mocap_io.atomic import atomic_write_text
-from pipeline.errors import InputError, ModelError
-from pipeline.paths import user_cache_dir
-from pipeline.tables import Table, sub_pose
-from .kinematics import ArmKinematics
+from pipeline.core.errors import ModelError, RobotFileError
+from pipeline.core.diskcache import DiskCache, digest
+from pipeline.core.tables import Table, sub_pose
+from pipeline.core.toml_io import read_toml
+from robots.kinematics import ArmKinematics
 
 __all__ = ["RobotFileError", "GripperMode", "GripperSpec", "RobotSpec", "ROBOT_NAMES", "ROBOTS_DIR", "get_robot",
            "load_robot_file", "resolve_robot"]
@@ -38,11 +39,9 @@ log = logging.getLogger(__name__)
 ROBOTS_DIR = Path(__file__).resolve().parent
 #: the robots that come with the project (``robots/<name>.toml``)
 ROBOT_NAMES = tuple(sorted(p.stem for p in ROBOTS_DIR.glob("*.toml")))
+_RESOLVED = DiskCache("robots", ".urdf")  # robot files' URDFs with their mesh paths resolved
 _TOP = {"robot", "urdf", "arm", "fixed", "gripper", "limits", "execution", "collision"}
 
-
-class RobotFileError(InputError):
-    """A robot file cannot be used: a missing or unknown key, a link or joint the URDF does not have."""
 
 
 class GripperMode(enum.Enum):
@@ -164,11 +163,7 @@ def _resolved_urdf(source: Path, file: Path) -> Path:
     if missing:
         raise RobotFileError(f"{file}: {source.name}: mesh {missing[0]!r} not found"
                              + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""))
-    tag = hashlib.sha256(out.encode()).hexdigest()[:16]
-    dst = user_cache_dir("robots", f"{source.stem}_{tag}.urdf")
-    if not dst.exists():
-        atomic_write_text(dst, out)
-    return dst
+    return _RESOLVED.fetch(digest(out), lambda f: atomic_write_text(f, out), name=source.stem)[0]
 
 
 def _names(t: Table, key: str, required: bool = False) -> tuple[str, ...]:
@@ -216,26 +211,8 @@ def _gripper(t: Table | None) -> GripperSpec | None:
     return GripperSpec(joints, mode, links, top, fingertips=tips, range=(float(rng_[0]), float(rng_[1])))
 
 
-def load_robot_file(path: Path | str) -> RobotSpec:
-    """The robot of a robot file. Raises :class:`RobotFileError` (an ``InputError``) naming the file and key,
-    and the link or joint the URDF lacks."""
-    file = Path(path).resolve()
-    if not file.is_file():
-        raise RobotFileError(f"{file}: no such robot file")
-    data = file.read_bytes()
-    try:
-        doc = tomllib.loads(data.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise RobotFileError(f"{file}: not valid TOML: {exc}") from None
-    root = Table(doc, file, "", RobotFileError)
-    for k in doc:
-        if k not in _TOP:
-            raise root.err(k, f"unknown table (known: {', '.join(sorted(_TOP))})")
-    r = root.sub("robot", required=True)
-    name = r.get("name", str, file.stem)
-    description = r.get("description", str, "")
-    r.done()
-    u = root.sub("urdf", required=True)
+def _urdf_source(u: Table, file: Path) -> Path:
+    """``[urdf]``: a URDF beside the robot file (``file``), or one of a package (``package`` and ``path``)."""
     if u.has("file") == u.has("package"):
         raise u.err("file", "give either file (a URDF beside the robot file) or package and path")
     if u.has("file"):
@@ -245,6 +222,33 @@ def load_robot_file(path: Path | str) -> RobotSpec:
     else:
         source = _package_urdf(u, u.get("package", str), u.get("path", str, required=True))
     u.done()
+    return source
+
+
+def _sample_fixed(co: Table, fixed: dict) -> tuple[str, ...]:
+    """``[collision] sample_fixed``: joints of ``[fixed]`` that the self-collision sampling moves too."""
+    sample_fixed = _names(co, "sample_fixed")
+    for n in sample_fixed:
+        if n not in fixed:
+            raise co.err("sample_fixed", f"{n!r} is not a joint of [fixed]")
+    co.done()
+    return sample_fixed
+
+
+def load_robot_file(path: Path | str) -> RobotSpec:
+    """The robot of a robot file. Raises :class:`RobotFileError` (an ``InputError``) naming the file and key,
+    and the link or joint the URDF lacks."""
+    file = Path(path).resolve()
+    doc, data = read_toml(file, RobotFileError, "robot file")
+    root = Table(doc, file, "", RobotFileError)
+    for k in doc:
+        if k not in _TOP:
+            raise root.err(k, f"unknown table (known: {', '.join(sorted(_TOP))})")
+    r = root.sub("robot", required=True)
+    name = r.get("name", str, file.stem)
+    description = r.get("description", str, "")
+    r.done()
+    source = _urdf_source(root.sub("urdf", required=True), file)
     a = root.sub("arm", required=True)
     tool = a.get("tool", str, required=True)
     root_link = a.get("root", str, "")
@@ -265,12 +269,7 @@ def load_robot_file(path: Path | str) -> RobotSpec:
     ex = root.sub("execution") or Table({}, file, "execution", RobotFileError)
     counter = ex.get("counterbalance", bool, True)
     ex.done()
-    co = root.sub("collision") or Table({}, file, "collision", RobotFileError)
-    sample_fixed = _names(co, "sample_fixed")
-    for n in sample_fixed:
-        if n not in fixed:
-            raise co.err("sample_fixed", f"{n!r} is not a joint of [fixed]")
-    co.done()
+    sample_fixed = _sample_fixed(root.sub("collision") or Table({}, file, "collision", RobotFileError), fixed)
     urdf = _resolved_urdf(source, file)
     spec = RobotSpec(name=name, file=file, description=description, source=source, urdf=urdf, tool_link=tool, root=root_link,
                      T_link_tool=T_link_tool, arm_joints=joints, rest=rest, fixed=fixed, gripper=gripper,

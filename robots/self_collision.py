@@ -32,10 +32,10 @@ import trimesh
 
 from mocap_io.atomic import atomic_write_text
 from mocap_io.transforms import make_pose, rpy_to_matrix
-from pipeline.bullet import pb
-from pipeline.paths import user_cache_dir
-from .robot import Robot
-from .robot_file import RobotSpec
+from pipeline.core.bullet import pb
+from pipeline.core.diskcache import DiskCache
+from robots.robot import Robot
+from robots.robot_file import RobotSpec
 
 __all__ = ["self_collision_pairs", "pairs_data_file", "link_meshes", "real_meshes_collide", "MeshConfirmer",
            "arm_links", "collision_links", "FALSE_SHARE"]
@@ -43,6 +43,7 @@ __all__ = ["self_collision_pairs", "pairs_data_file", "link_meshes", "real_meshe
 log = logging.getLogger(__name__)
 
 DATA_DIR = Path(__file__).parent / "data"
+_PAIRS = DiskCache("self_collision", ".json")  # sampled pairs of robots that ship none (or another version)
 #: a pair is a false overlap when the real meshes touch at fewer than this share of its hull contacts
 FALSE_SHARE = 0.5
 _REAL_SAMPLES = 20  # hull contacts per pair re-tested on the real meshes
@@ -273,7 +274,7 @@ def self_collision_pairs(spec: RobotSpec, n_samples: int = 3000, seed: int = 0, 
     "false_overlaps": {...}}`` by link name. The held joints that a task may set (``[collision]
     sample_fixed``) are sampled over their limits too."""
     key = {"robot_digest": spec.digest, "n_samples": n_samples, "seed": seed, "false_share": FALSE_SHARE}
-    user = user_cache_dir(f"{spec.name}_{spec.digest}_self_collision_pairs.json")
+    user = _PAIRS.path(spec.digest, name=spec.name)
     if not recompute:
         for f in (pairs_data_file(spec.name), user):
             try:

@@ -5,10 +5,10 @@
 """
 from pathlib import Path
 
-from .catalog import BUILTIN_DIR, PAPER_TASKS, TASK_NAMES, TRANSFER_TASKS, get_task, resolve_task, task_file_of
-from .scene import Scene, build_scene
-from .task import Camera, DemoSpec, Obstacle, RobotPlacement, Task, with_demo_endpoints
-from .task_file import TaskFileError, load_task_file
+from tasks.catalog import BUILTIN_DIR, PAPER_TASKS, TASK_NAMES, TRANSFER_TASKS, get_task, resolve_task, task_file_of
+from tasks.scene import Scene, build_scene
+from tasks.task import Camera, DemoSpec, Obstacle, RobotPlacement, Task, with_demo_endpoints
+from tasks.task_file import TaskFileError, load_task_file
 
 __all__ = ["TASK_NAMES", "PAPER_TASKS", "TRANSFER_TASKS", "BUILTIN_DIR", "get_task", "resolve_task", "task_file_of",
            "load_task_file", "TaskFileError", "build_scene", "Scene", "Task", "Camera", "Obstacle", "DemoSpec",

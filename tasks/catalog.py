@@ -10,9 +10,9 @@ from __future__ import annotations
 from functools import lru_cache
 from pathlib import Path
 
-from pipeline.errors import InputError
-from .task import Task
-from .task_file import load_task_file
+from pipeline.core.errors import InputError
+from tasks.task import Task
+from tasks.task_file import load_task_file
 
 __all__ = ["TASK_NAMES", "PAPER_TASKS", "TRANSFER_TASKS", "BUILTIN_DIR", "get_task", "resolve_task", "task_file_of"]
 

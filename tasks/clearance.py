@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mocap_io.transforms import pq_from_pose
-from .scene import Scene
+from tasks.scene import Scene
 
 __all__ = ["ClearanceEstimate", "tightest_clearance", "pose_gap_m", "MIN_CLEARANCE_M", "DemoContact",
            "demo_contact", "settle_free"]

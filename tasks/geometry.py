@@ -6,7 +6,6 @@ margin is set to 0 so the hulls are exact (PyBullet's default adds 1 mm outward,
 """
 from __future__ import annotations
 
-import hashlib
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,10 +14,10 @@ import numpy as np
 from scipy.cluster.vq import kmeans2
 from scipy.spatial import ConvexHull
 
-from pipeline.bullet import pb
+from pipeline.core.bullet import pb
 from mocap_io.atomic import atomic_write_text
 from mocap_io.transforms import pq_from_pose
-from pipeline.paths import user_cache_dir
+from pipeline.core.diskcache import DiskCache, digest
 
 __all__ = ["regular_polygon", "polygon_with_apothem", "clip_halfplane", "pieces_around_hole", "prism", "box",
            "Body", "write_obj", "create_body", "polygon_area", "piece_groups"]
@@ -103,10 +102,8 @@ class Body:
     mass_kg: float = 0.0
 
     def digest(self) -> str:
-        h = hashlib.sha256()
-        for p in self.pieces:
-            h.update(np.ascontiguousarray(np.round(p, 9)).tobytes())
-        return h.hexdigest()[:16]
+        """The pieces' content (rounded to the nanometre), as a cache key."""
+        return digest(*(np.round(np.asarray(p, dtype=float), 9) for p in self.pieces), length=16)
 
 
 def write_obj(body: Body, path: Path) -> Path:
@@ -133,10 +130,7 @@ def write_obj(body: Body, path: Path) -> Path:
     return atomic_write_text(path, text)
 
 
-def _geometry_dir() -> Path:
-    d = user_cache_dir("geometry")
-    d.mkdir(parents=True, exist_ok=True)
-    return d
+_OBJ = DiskCache("geometry", ".obj")
 
 
 def create_body(client: int, body: Body, T_world_body: np.ndarray, visual: bool = True,
@@ -144,9 +138,7 @@ def create_body(client: int, body: Body, T_world_body: np.ndarray, visual: bool 
     """Create the body in PyBullet (compound of exact convex hulls) and return its id.
 
     The OBJ is cached by content digest, so repeated scene builds do not rewrite it."""
-    path = _geometry_dir() / f"{body.name}-{body.digest()}.obj"
-    if not path.exists():
-        write_obj(body, path)
+    path, _ = _OBJ.fetch(body.digest(), lambda f: write_obj(body, f), name=body.name)
     col = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(path), physicsClientId=client) if collision else -1
     vis = (pb.createVisualShape(pb.GEOM_MESH, fileName=str(path), rgbaColor=list(body.rgba), physicsClientId=client)
            if visual else -1)

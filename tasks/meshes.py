@@ -6,7 +6,7 @@ pieces, which is what the collision checks need.
 - A concave part is split into convex pieces by CoACD (Wei et al., "Approximate Convex Decomposition for 3D
   Meshes with Collision-Aware Concavity and Tree Search", SIGGRAPH 2022), with a finer threshold until the
   pieces stay within ``max_deviation_m`` of the original surface. The pieces are cached by the mesh's
-  content hash in ``~/.cache/lfd_pr2/coacd/``.
+  content hash in ``~/.cache/lfd_narrow_passages/coacd/``.
 - The decomposition is checked against the original: ``excess_m`` is how far the pieces reach outside the
   original solid (false contacts), ``gap_m`` how far the original surface lies outside every piece (missed
   contacts). A convex hull of a concave part would show up here as a large excess.
@@ -26,9 +26,9 @@ import trimesh
 from scipy.spatial import ConvexHull, QhullError
 
 from mocap_io.transforms import make_pose, rpy_to_matrix
-from pipeline.convex import coacd_pieces
-from pipeline.errors import InputError
-from .geometry import Body
+from pipeline.core.convex import coacd_pieces
+from pipeline.core.errors import MeshFileError
+from tasks.geometry import Body
 
 __all__ = ["UNITS_M", "MeshFileError", "DecompositionReport", "read_parts", "load_body", "decomposition_deviation"]
 
@@ -41,9 +41,6 @@ MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
 COACD_THRESHOLDS = (0.05, 0.02, 0.01)
 _CONVEX_REL_TOL = 1e-3
 
-
-class MeshFileError(InputError):
-    """A mesh or URDF file cannot be used (missing, unreadable, no volume)."""
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mocap_io.transforms import translation
-from .geometry import Body, box, clip_halfplane, pieces_around_hole, polygon_with_apothem, prism, regular_polygon
+from tasks.geometry import Body, box, clip_halfplane, pieces_around_hole, polygon_with_apothem, prism, regular_polygon
 
 __all__ = ["HubDims", "LugNutDims", "WheelDims", "ShelfDims", "CupDims"]
 
@@ -190,10 +190,6 @@ class CupDims:
             pieces.append(box([(x0 + x1) / 2, 0, z], [(x1 - x0) / 2, b, b]))
         return Body("cup", tuple(pieces), rgba=(0.9, 0.9, 0.95, 1.0), mass_kg=self.mass_kg)
 
-    @property
-    def handle_x(self) -> float:
-        return -(self.radius + self.handle_offset)
-
 
 @dataclass(frozen=True)
 class ShelfDims:
@@ -204,9 +200,6 @@ class ShelfDims:
     depth: float = 0.16
     board: float = 0.015
     n_compartments: int = 3
-
-    def T_shelf_compartment(self, k: int) -> np.ndarray:
-        return translation([0.0, k * (self.width + self.board), 0.0])
 
     def body(self, bottom_above_floor: float) -> Body:
         b, w, h, d = self.board, self.width, self.height, self.depth

@@ -10,7 +10,7 @@ import numpy as np
 from mocap_io.transforms import wrap_to_pi
 from robots.collision import PyBulletArmChecker
 from robots.kinematics import IKConfig
-from .scene import Scene
+from tasks.scene import Scene
 
 __all__ = ["ReachReport", "joint_distance", "comfort", "start_goal_configurations", "track_path", "track_path_from_any",
            "why_unreachable"]

@@ -1,12 +1,13 @@
 """Off-screen rendering (PyBullet ``ER_TINY_RENDERER``: no display, no GPU) and 2D overlays."""
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
-from pipeline.bullet import pb
-from .task import Camera
+from pipeline.core.bullet import pb
+from tasks.task import Camera
 
-__all__ = ["render", "project", "view_projection"]
+__all__ = ["render", "project", "view_projection", "caption"]
 
 
 def view_projection(camera: Camera, width: int, height: int, near: float = 0.02, far: float = 8.0):
@@ -37,3 +38,22 @@ def project(points_world: np.ndarray, camera: Camera, width: int, height: int) -
     ndc = clip[:, :3] / np.where(ok, w, 1.0)[:, None]
     px = np.c_[(ndc[:, 0] + 1) / 2 * width, (1 - ndc[:, 1]) / 2 * height]
     return px, ok
+
+
+def caption(img: np.ndarray, lines: list, x: int, y: int, scale: float, bottom: bool = False) -> None:
+    """White text lines on a translucent dark box, its top-left corner at (x, y) (bottom-left with
+    ``bottom``): readable on the light floor and on the dark robot alike."""
+    if not lines:
+        return
+    font, pad = cv2.FONT_HERSHEY_SIMPLEX, 5
+    sizes = [cv2.getTextSize(line, font, scale, 1) for line in lines]
+    lh = max(h + b for (_, h), b in sizes) + 4
+    w = max(tw for (tw, _), _ in sizes) + 2 * pad
+    h = lh * len(lines) + 2 * pad - 4
+    if bottom:
+        y = img.shape[0] - y - h
+    y0, y1, x1 = max(0, y), min(img.shape[0], y + h), min(img.shape[1], x + w)
+    box = img[y0:y1, x:x1].astype(np.float32)
+    img[y0:y1, x:x1] = (0.35 * box + 0.65 * 20).astype(np.uint8)
+    for k, (line, ((_, th), _)) in enumerate(zip(lines, sizes)):
+        cv2.putText(img, line, (x + pad, y + pad + th + k * lh), font, scale, (255, 255, 255), 1, cv2.LINE_AA)

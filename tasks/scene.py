@@ -6,13 +6,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pipeline.bullet import closest_distance, pb
+from pipeline.core.bullet import closest_distance, pb
 from mocap_io.transforms import pq_from_pose
 from robots.collision import PyBulletArmChecker
 from robots.robot import Robot
 from robots.robot_file import resolve_robot
-from .geometry import Body, create_body, piece_groups
-from .task import Task
+from tasks.geometry import Body, create_body, piece_groups
+from tasks.task import Task
 
 __all__ = ["Scene", "build_scene", "object_radius", "pedestal"]
 

@@ -9,15 +9,15 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pipeline.bullet import pb
+from pipeline.core.bullet import pb
 from mocap_io.atomic import atomic_write_bytes
-from . import demo_truth_path
-from .demo import noiseless_path
-from .geometry import Body, create_body
-from .reach import start_goal_configurations
-from .render import project, render
-from .scene import build_scene
-from .task import Task
+from tasks import demo_truth_path
+from tasks.generators import noiseless_path
+from tasks.geometry import Body, create_body
+from tasks.reach import start_goal_configurations
+from tasks.render import caption, project, render
+from tasks.scene import build_scene
+from tasks.task import Task
 
 __all__ = ["task_picture", "save_task_picture"]
 
@@ -48,11 +48,6 @@ def _banner(width: int, lines: list[str]) -> np.ndarray:
                     cv2.LINE_AA)
         y += 26
     return img
-
-
-def _caption(img: np.ndarray, text: str) -> None:
-    cv2.rectangle(img, (0, 0), (12 + 11 * len(text), 30), (250, 250, 250), -1)
-    cv2.putText(img, text, (8, 21), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (20, 20, 20), 1, cv2.LINE_AA)
 
 
 def _recolor_robot(scene) -> None:
@@ -110,7 +105,7 @@ def task_picture(task: Task, rng: np.random.Generator, width: int = 800, height:
             img = render(client, cam, width, height)
             if path is not None:
                 _draw_path(img, cam, path, axis_len, every)
-            _caption(img, title)
+            caption(img, [title], 8, 8, 0.6)
             views.append(img)
         demo = task.learn_task.demo
         legend = [f"{task.name}" + (f"   (transfer variant of {task.transfer_of})" if task.transfer_of else ""),

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from mocap_io.transforms import inv_pose
-from pipeline.errors import InputError
+from pipeline.core.errors import InputError
 from robots.robot_file import resolve_robot
-from .geometry import Body
+from tasks.geometry import Body
 
 __all__ = ["Task", "Camera", "Obstacle", "DemoSpec", "RobotPlacement", "with_demo_endpoints"]
 
@@ -115,7 +115,7 @@ class Task:
 
     def for_robot_ref(self, ref: str | None) -> Task:
         """The task done by a robot given by name or robot file (``--robot``): a file's robot takes the
-        placement of its name. Raises :class:`~pipeline.errors.InputError` (an unknown robot, a bad robot
+        placement of its name. Raises :class:`~pipeline.core.errors.InputError` (an unknown robot, a bad robot
         file, a robot the task does not place)."""
         if ref is None:
             return self
@@ -127,7 +127,7 @@ class Task:
 
     def for_robot(self, name: str | None) -> Task:
         """The task done by robot ``name`` (a placement of the task file; None: the default robot).
-        Raises :class:`~pipeline.errors.InputError` naming the task file and the robots it places."""
+        Raises :class:`~pipeline.core.errors.InputError` naming the task file and the robots it places."""
         if name is None or name == self.robot.name:
             return self
         for p in self.placements:

@@ -5,20 +5,20 @@ error names the file and the key, as ``path/task.toml: [moving] units: missing``
 """
 from __future__ import annotations
 
-import hashlib
 from dataclasses import replace
 import logging
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from pipeline.errors import InputError
-from pipeline.tables import Table, pose_table, sub_pose
+from pipeline.core.diskcache import digest
+from pipeline.core.errors import TaskFileError
+from pipeline.core.tables import Table, pose_table, sub_pose
+from pipeline.core.toml_io import read_toml
 from robots.robot_file import RobotFileError, resolve_robot
-from .geometry import Body, box
-from .meshes import UNITS_M, MeshFileError, load_body
-from .task import Camera, DemoSpec, Obstacle, RobotPlacement, Task
+from tasks.geometry import Body, box
+from tasks.meshes import UNITS_M, MeshFileError, load_body
+from tasks.task import Camera, DemoSpec, Obstacle, RobotPlacement, Task
 
 __all__ = ["TaskFileError", "load_task_file", "default_cameras"]
 
@@ -27,9 +27,6 @@ log = logging.getLogger(__name__)
 _TOP = {"task", "robot", "robots", "reference", "moving", "obstacles", "grasp", "demo", "start", "goal", "camera",
         "close_camera"}
 
-
-class TaskFileError(InputError):
-    """A task file cannot be used: a missing or unknown key, a wrong type, a missing or empty mesh."""
 
 
 def _Table(data, file: Path, name: str) -> Table:
@@ -101,12 +98,7 @@ def _camera(t: _Table | None) -> Camera | None:
 
 
 def _digest(file: Path, data: bytes, bodies, learn_from: Task | None) -> str:
-    h = hashlib.sha256(data)
-    for b in bodies:
-        h.update(b.digest().encode())
-    if learn_from is not None:
-        h.update(learn_from.digest.encode())
-    return h.hexdigest()[:16]
+    return digest(data, [b.digest() for b in bodies], "" if learn_from is None else learn_from.digest, length=16)
 
 
 def _demo(t: _Table | None, file: Path, stack: tuple) -> tuple[DemoSpec | None, Task | None]:
@@ -209,13 +201,7 @@ def _placements(root: _Table, file: Path, opening_m: float) -> tuple[RobotPlacem
 
 
 def _read(file: Path) -> tuple[dict, bytes]:
-    if not file.is_file():
-        raise TaskFileError(f"{file}: no such task file")
-    data = file.read_bytes()
-    try:
-        return tomllib.loads(data.decode("utf-8")), data
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise TaskFileError(f"{file}: not valid TOML: {exc}") from None
+    return read_toml(file, TaskFileError, "task file")
 
 
 def load_task_file(path: Path | str, _stack: tuple = ()) -> Task:

@@ -28,3 +28,24 @@ def client():
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session")
+def learned_dir(tmp_path_factory, private_cache):
+    """``learned_dir(*tasks)``: a folder laid out as ``results/learned`` (``<task>/learned.json``), each task's
+    constraints learned here from its own demonstration (seed 0, the stage cache of this session) on first
+    use. The tests make their own constraints instead of reading a benchmark's output."""
+    from pipeline.learning.cache import learned_for_task
+    from tasks import get_task
+
+    root = tmp_path_factory.mktemp("learned")
+
+    def make(*task_names: str):
+        for name in task_names:
+            f = root / name / "learned.json"
+            if not f.exists():
+                f.parent.mkdir(parents=True, exist_ok=True)
+                learned_for_task(get_task(name)).constraints.save(f)
+        return root
+
+    return make

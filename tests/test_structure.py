@@ -8,28 +8,26 @@ from pathlib import Path
 
 import setuptools
 
-from pipeline.sources import import_graph
+from pipeline.core.sources import import_graph
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: the layers, lowest first; a module may import only from its own layer and the ones below. The two
-#: "4" layers (learning and planning) are independent: neither imports the other. A name is a module and
-#: everything under it; "=name" is that module alone.
+#: the packages in layers, lowest first; a module may import only from its own package, and from packages
+#: of lower layers. Siblings of one layer (learning and planning; the tools and the benchmarks) are
+#: independent: neither imports the other. A name is a package or module and everything under it;
+#: "=name" is that module alone.
 LAYERS = {
-    0: ("=pipeline", "pipeline._quiet", "pipeline.errors", "pipeline.paths", "mocap_io.atomic", "mocap_io.transforms",
-        "pipeline.tsr", "pipeline.sources", "pipeline.tables", "pipeline.convex", "pipeline.compliance",
-        "pipeline.processes"),
-    1: ("mocap_io", "pipeline.bullet"),
+    0: ("mocap_io",),
+    1: ("=pipeline", "pipeline.core"),
     2: ("robots",),
     3: ("tasks",),
-    4.1: ("pipeline.demonstration", "pipeline.pose_constraint", "pipeline.guiding", "pipeline.segmentation",
-          "pipeline.exploration", "pipeline.learning", "pipeline.reachability", "pipeline.plots"),
+    4.1: ("pipeline.learning",),
     4.2: ("pipeline.planning",),
-    5: ("pipeline.plan_stage", "pipeline.placement", "pipeline.retiming", "pipeline.video", "pipeline.execution_video",
-        "pipeline.execution", "pipeline.cache",
-        "pipeline.html_report", "pipeline.tsr_export", "pipeline.recording"),
-    6: ("pipeline.run",),
-    7: ("pipeline.cli", "pipeline.benchmarks"),
+    5: ("pipeline.execution",),
+    6: ("pipeline.outputs",),
+    7: ("pipeline.plan_stage", "pipeline.placement", "pipeline.run"),
+    8.1: ("pipeline.cli",),
+    8.2: ("pipeline.benchmarks",),
 }
 
 
@@ -113,19 +111,36 @@ def test_the_cycle_check_finds_a_cycle():
     assert _cycles(g, [(x, y) for x, ys in g.items() for y in ys]) == [["a", "b", "c"]]
 
 
+def _upward(edges) -> list[str]:
+    """The imports that go up a layer, or sideways between two siblings of one layer."""
+    return [f"{a} (layer {layer_of(a)}) imports {b} (layer {layer_of(b)})" for a, b in edges
+            if layer_of(b) > layer_of(a) or (layer_of(a) != layer_of(b) and int(layer_of(a)) == int(layer_of(b)))]
+
+
 def test_imports_go_one_way():
     _, edges = _edges()
-    up = [f"{a} (layer {layer_of(a)}) imports {b} (layer {layer_of(b)})" for a, b in edges
-          if layer_of(b) > layer_of(a) or {layer_of(a), layer_of(b)} == {4.1, 4.2}]
-    assert up == []
+    assert _upward(edges) == []
+
+
+def test_the_layer_check_finds_a_planted_upward_import():
+    _, edges = _edges()
+    planted = [("robots.robot", "pipeline.learning.learn"), ("mocap_io.take", "pipeline.core.errors"),
+               ("pipeline.planning.cbirrt", "pipeline.learning.guiding"), ("pipeline.cli.plan", "pipeline.benchmarks")]
+    found = _upward(edges + planted)
+    assert len(found) == len(planted) and all(a in f and b in f for (a, b), f in zip(planted, found))
+
+
+def test_mocap_io_imports_nothing_of_the_project():
+    _, edges = _edges()
+    assert [(a, b) for a, b in edges if a.startswith("mocap_io") and not b.startswith("mocap_io")] == []
 
 
 def test_the_planner_imports_without_learning_or_pybullet():
     code = ("import sys\n"
             "for m in ('filterpy', 'pybullet', 'pandas', 'polars', 'tasks', 'robots'): sys.modules[m] = None\n"
             "import pipeline.planning.cbirrt, pipeline.planning\n"
-            "bad = [m for m in sys.modules if m.startswith(('pipeline.learning', 'pipeline.exploration', "
-            "'pipeline.demonstration'))]\n"
+            "bad = [m for m in sys.modules if m.startswith(('pipeline.learning.learn', 'pipeline.learning.exploration', "
+            "'pipeline.learning.demonstration'))]\n"
             "assert not bad, bad\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert r.returncode == 0, r.stderr
@@ -160,3 +175,39 @@ def test_every_data_file_of_the_packages_is_installed():
         if pkg is None or not any(fnmatch(rel, pat) for pat in kw["package_data"].get(pkg, [])):
             missing.append(f.as_posix())
     assert not missing, f"not in setup.py's package_data: {missing}"
+
+
+def _product_files():
+    for pkg in ("mocap_io", "robots", "tasks", "pipeline"):
+        yield from sorted((ROOT / pkg).rglob("*.py"))
+
+
+def test_no_product_module_is_over_400_lines_and_no_function_over_60():
+    """A module does one job within ~400 lines, a function within 60 (the house style; split before)."""
+    import ast
+
+    long_modules, long_functions = [], []
+    for f in _product_files():
+        src = f.read_text(encoding="utf-8")
+        rel = f.relative_to(ROOT).as_posix()
+        if len(src.splitlines()) > 400:
+            long_modules.append(f"{rel}: {len(src.splitlines())} lines")
+        for node in ast.walk(ast.parse(src)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno >= 60:
+                long_functions.append(f"{rel}:{node.lineno} {node.name}: {node.end_lineno - node.lineno + 1} lines")
+    assert long_modules == [] and long_functions == []
+
+
+def test_every_product_module_says_what_it_exports():
+    """Public names in ``__all__``: every product module that defines a public function or class lists them."""
+    import ast
+
+    missing = []
+    for f in _product_files():
+        tree = ast.parse(f.read_text(encoding="utf-8"))
+        public = [n.name for n in tree.body if isinstance(n, (ast.FunctionDef, ast.ClassDef)) and not n.name.startswith("_")]
+        has_all = any(isinstance(n, ast.Assign) and any(getattr(t, "id", "") == "__all__" for t in n.targets)
+                      for n in tree.body)
+        if public and not has_all and not f.match("*/cli/*.py"):
+            missing.append(f.relative_to(ROOT).as_posix())
+    assert missing == []

@@ -13,8 +13,8 @@ import numpy as np
 
 from mocap_io.transforms import make_pose, rpy_to_matrix
 from tasks import get_task
-from ..execution import ExecConfig, execute
-from .planning import learned_in, planned_trajectory
+from pipeline.execution import ExecConfig, execute
+from pipeline.benchmarks.planning import learned_in, planned_trajectory
 
 __all__ = ["FaultConfig", "fault_conditions", "fault_rows"]
 

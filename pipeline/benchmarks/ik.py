@@ -8,13 +8,13 @@ import time
 
 import numpy as np
 
-from pipeline.bullet import pb
+from pipeline.core.bullet import pb
 from mocap_io.transforms import pq_from_pose
 from robots.kinematics import IKConfig
 from robots.robot import Robot
 from robots.robot_file import resolve_robot
-from .machine import machine_info
-from .numpy_chain import CHAIN_IK, chain_from_urdf
+from pipeline.benchmarks.machine import machine_info
+from pipeline.benchmarks.numpy_chain import CHAIN_IK, chain_from_urdf
 
 __all__ = ["ik_benchmark"]
 

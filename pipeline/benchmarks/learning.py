@@ -19,14 +19,14 @@ from math import comb
 import numpy as np
 from scipy.optimize import minimize
 
-from pipeline.bullet import pb
+from pipeline.core.bullet import pb
 from mocap_io.transforms import matrix_to_quat
 from tasks import build_scene, demo_truth_path, get_task
-from ..demonstration import load_demonstration
-from ..exploration import ExplorationConfig, QueryChecker, exploration_scales, explore_pose
-from ..learning import LearnConfig, learn
-from ..segmentation import fit_staircase, tv_denoise
-from ..tsr import TSR
+from pipeline.learning.demonstration import load_demonstration
+from pipeline.learning.exploration import ExplorationConfig, QueryChecker, exploration_scales, explore_pose
+from pipeline.learning.learn import LearnConfig, learn
+from pipeline.learning.segmentation import fit_staircase, tv_denoise
+from pipeline.core.tsr import TSR
 
 try:  # optional: the segmentation benchmark's third baseline (pip install cvxpy)
     import cvxpy as cp
@@ -69,7 +69,7 @@ def replay_queries(scene, log: list) -> float:
 
 def explore_logged(task, T_ref_demo: np.ndarray, indices, pose_tsr: TSR, clearance_m: float,
                    cfg: ExplorationConfig = ExplorationConfig(), seed: int = 0, repeats: int = 3) -> dict:
-    """Explore the demonstrated poses ``indices`` in this process (as :func:`~pipeline.exploration.explore`
+    """Explore the demonstrated poses ``indices`` in this process (as :func:`~pipeline.learning.exploration.explore`
     does, same seeds), logging every PyBullet query, then replay the log bare on the same scene; both
     ``repeats`` times, alternating, keeping the fastest of each (the same seeds give the same queries).
 

@@ -26,12 +26,12 @@ from distributed import Client, LocalCluster, as_completed, get_worker
 
 from mocap_io.atomic import atomic_write_bytes
 from tasks import TASK_NAMES, resolve_task
-from ..cache import VERSION, LearnSettings, learned_for_task
-from ..errors import PipelineError
-from ..sources import git_commit
-from ..planning.api import METHODS
-from .planning import trial_row
-from .report import COLUMNS
+from pipeline.learning.cache import VERSION, LearnSettings, learned_for_task
+from pipeline.core.errors import PipelineError
+from pipeline.core.sources import git_commit
+from pipeline.planning.api import METHODS
+from pipeline.benchmarks.planning import trial_row
+from pipeline.benchmarks.report import COLUMNS
 
 __all__ = ["BenchmarkConfig", "QUICK", "run_benchmark", "read_trials", "trial_plan", "TRIALS_FILE", "DEFAULT_ROBOT"]
 

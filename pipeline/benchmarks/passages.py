@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.bullet import pb
+from pipeline.core.bullet import pb
 from mocap_io.transforms import axis_angle_matrix, make_pose
 from tasks import get_task
-from tasks.demo import generator_clearance_m
+from tasks.generators import generator_clearance_m
 from tasks.scene import Scene, build_scene
 
 __all__ = ["perturbation_collision_rate", "passage_report", "PASSAGE_CHECKS"]

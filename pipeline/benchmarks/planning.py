@@ -13,13 +13,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pipeline.bullet import pb
+from pipeline.core.bullet import pb
 from tasks import build_scene, resolve_task, with_demo_endpoints
-from ..cache import learned_for_task
-from ..learning import LearnedConstraints
-from ..plan_stage import plan_task
-from ..planning import CBiRRTConfig, PlanStatus
-from ..retiming import RetimeConfig, Trajectory, retime
+from pipeline.learning.cache import learned_for_task
+from pipeline.learning.learn import LearnedConstraints
+from pipeline.plan_stage import plan_task
+from pipeline.planning import CBiRRTConfig, PlanStatus
+from pipeline.execution.retiming import RetimeConfig, Trajectory, retime
 
 __all__ = ["trial_row", "check_cost_us", "breakdown", "breakdown_markdown", "machine_label", "learned_in",
            "planned_trajectory"]

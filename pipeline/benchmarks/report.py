@@ -23,7 +23,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from mocap_io.atomic import atomic_write_bytes, atomic_write_text
-from .planning import breakdown, breakdown_markdown
+from pipeline.benchmarks.planning import breakdown, breakdown_markdown
+from pipeline.outputs.html import page, table
 
 __all__ = ["summary_frame", "table1", "table2", "transfer_table", "robots_table", "plot_times", "write_reports",
            "PAPER_TASKS", "TRANSFER_TASKS", "PAPER_TRANSFER_S"]
@@ -290,9 +291,7 @@ def _md_to_html(md: str) -> str:
     def flush():
         if rows:
             head, body = rows[0], [r for r in rows[1:] if not set("".join(r)) <= set("-: ")]
-            out.append("<table><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in head) + "</tr>"
-                       + "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in body)
-                       + "</table>")
+            out.append(table(body, head))
             rows.clear()
 
     for line in md.splitlines():
@@ -311,10 +310,5 @@ def _md_to_html(md: str) -> str:
 def write_page(out_dir: Path, tables: list, plot: str) -> Path:
     """``report.html``: the tables and the plot on one page that opens from the file system."""
     body = "\n".join(_md_to_html(Path(t).read_text()) for t in tables)
-    css = ("body{font-family:system-ui,sans-serif;margin:2em auto;max-width:80em;padding:0 1em;color:#222}"
-           "table{border-collapse:collapse;margin:.6em 0}td,th{border:1px solid #ccc;padding:.2em .5em}"
-           "th{background:#f3f3f3}img{max-width:100%;border:1px solid #ccc}")
-    page = (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>Planning benchmark</title>'
-            f"<style>{css}</style></head><body><h1>Planning benchmark</h1>"
-            f'<img alt="planning times" src="{html.escape(plot)}">\n{body}</body></html>\n')
-    return atomic_write_text(Path(out_dir) / "report.html", page)
+    body = f'<h1>Planning benchmark</h1><img alt="planning times" src="{html.escape(plot)}">\n{body}'
+    return atomic_write_text(Path(out_dir) / "report.html", page("Planning benchmark", body))

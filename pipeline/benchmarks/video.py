@@ -11,13 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.bullet import pb
+from pipeline.core.bullet import pb
 from tasks import build_scene, get_task
 from tasks.render import render
-from ..execution import ExecConfig, execute
-from ..sources import git_commit
-from ..video import H264, MP4V, VideoWriter, compose_frame
-from .planning import learned_in, planned_trajectory
+from pipeline.execution import ExecConfig, execute
+from pipeline.core.sources import git_commit
+from pipeline.execution.video import H264, MP4V, VideoWriter, compose_frame
+from pipeline.benchmarks.planning import learned_in, planned_trajectory
 
 __all__ = ["video_benchmark"]
 

@@ -10,9 +10,9 @@ import sys
 from pathlib import Path
 
 from tasks import resolve_task
-from ..errors import PipelineError
-from ..learning import load_learned
-from ..tsr_export import ExportFormat, write_export
+from pipeline.core.errors import PipelineError
+from pipeline.learning.learn import load_learned
+from pipeline.outputs.tsr_export import ExportFormat, write_export
 
 __all__ = ["main"]
 

@@ -15,12 +15,12 @@ import numpy as np
 from tqdm import tqdm
 
 from tasks import TASK_NAMES, demo_truth_path, resolve_task
-from ..demonstration import load_demonstration
-from ..errors import PipelineError
-from ..learning import LearnConfig, learn
-from ..plots import plot_ratio, plot_tsrs
-from ..reachability import tsr_reachability
-from ..recording import write_recording
+from pipeline.learning.demonstration import load_demonstration
+from pipeline.core.errors import PipelineError
+from pipeline.learning.learn import LearnConfig, learn
+from pipeline.outputs.plots import plot_ratio, plot_tsrs
+from pipeline.learning.reachability import tsr_reachability
+from pipeline.outputs.recording import write_recording
 
 __all__ = ["main"]
 
@@ -60,12 +60,12 @@ def main(argv: list[str] | None = None) -> int:
         cfg = LearnConfig()
         cfg = replace(cfg, exploration=replace(cfg.exploration, n_workers=a.workers))
 
-        with tqdm(total=len(demo), desc="exploring", unit="pose", dynamic_ncols=True) as bar:
+        with tqdm(total=len(demo), desc="exploring", unit="pose", dynamic_ncols=True, disable=None) as bar:
             L = learn(learn_task, demo, cfg, np.random.default_rng(a.seed),
                       progress=lambda done, total: bar.update(done - bar.n))
         reach = tsr_reachability(task, L, np.random.default_rng(a.seed + 1))
         L.meta["tsr_reachable_fraction"] = reach
-    except (PipelineError, KeyError) as e:  # a MocapFormatError is a PipelineError
+    except (PipelineError, KeyError) as e:  # an unreadable take is a TakeFileError
         print(f"error: {e}", file=sys.stderr)
         return 2
     a.out.mkdir(parents=True, exist_ok=True)

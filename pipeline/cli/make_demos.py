@@ -6,7 +6,7 @@ from pathlib import Path
 
 
 from tasks import PAPER_TASKS
-from tasks.demo import DEMO_SEEDS, write_demo
+from tasks.generators import DEMO_SEEDS, write_demo
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -25,14 +25,15 @@ import trimesh
 import mocap_io
 from mocap_io.atomic import atomic_write_text
 from mocap_io.transforms import make_pose, rpy_to_matrix
-from pipeline.bullet import pb
+from pipeline.core.bullet import pb
 from tasks import build_scene, resolve_task, with_demo_endpoints
 from tasks.meshes import UNITS_M, load_body, read_parts
 from tasks.reach import start_goal_configurations
-from ..demonstration import align, load_demonstration, static_pose
-from ..errors import PipelineError
-from .show_task import picture
-from .templates import fill, toml_string
+from pipeline.learning.demonstration import align, load_demonstration, static_pose
+from pipeline.core.errors import PipelineError
+from pipeline.cli.show_task import picture
+from pipeline.core.toml_io import DELETE, pose_text, toml_item
+from tasks.templates import fill
 
 __all__ = ["main", "guess_units"]
 
@@ -57,14 +58,6 @@ def _units(path: Path, given: str | None, what: str, say) -> str:
     u, ext = guess_units(path, f"--{what}-mesh")
     say(f"{what}: units {u!r} assumed from its size ({ext:.4g} units across); pass --{what}-units to change")
     return u
-
-
-def _fmt(v) -> str:
-    return "[" + ", ".join(f"{round(float(x), 6) + 0.0:.6g}" for x in np.ravel(v)) + "]"
-
-
-def _rows(R) -> str:
-    return "[" + ", ".join(_fmt(r) for r in R) + "]"
 
 
 def _pieces_mesh(body) -> trimesh.Trimesh:
@@ -181,10 +174,6 @@ def _reachable_grasp(task_file: Path, candidates: list) -> int | None:
     return None
 
 
-def _grasp_lines(T: np.ndarray, comment: str) -> str:
-    return f"# {comment}\nT_tool_object = {{ xyz_m = {_fmt(T[:3, 3])}, rotation = {_rows(T[:3, :3])} }}"
-
-
 def _rel(p: Path, out: Path) -> str:
     return os.path.relpath(p.resolve(), out.resolve())
 
@@ -209,22 +198,22 @@ def _write(a, say) -> Path:
     # water's density as a first guess (the volume of the convex pieces)
     mass = a.mass_kg if a.mass_kg is not None else max(0.01, 1000.0 * mov_mesh.volume)
     if a.hand_body:
-        grasp, opening, hand = "# measured from the hand body in the demonstration ([demo] hand_body)", 0.04, \
-            f'hand_body = "{toml_string(a.hand_body)}"\n# T_hand_tool = {{ xyz_m = [0, 0, 0] }}   # the tool frame in the hand body\n'
+        T, opening, why, candidates = None, 0.04, "", []  # measured from the hand body
     else:
         candidates = _grasp_candidates(T_world_ref, T_ref_path, mov_mesh)
-        T, opening = candidates[0]
-        grasp, hand = _grasp_lines(T, "a first guess: the gripper at the object's origin, pointing away from the "
-                                      "robot; edit it"), ""
+        (T, opening), why = candidates[0], "a first guess: the gripper at the object's origin, pointing away"
     out = a.out
     out.mkdir(parents=True, exist_ok=True)
-    q = toml_string
-    fields = dict(name=q(a.name or out.resolve().name), demo_name=a.demo.name, ref_name=q(a.reference_body),
-                  ref_geom=q(_rel(a.reference_mesh, out)), ref_units=ru, ref_xyz=_fmt(T_world_ref[:3, 3]),
-                  ref_rot=_rows(T_world_ref[:3, :3]), obj_name=q(a.moving_body), obj_geom=q(_rel(a.object_mesh, out)),
-                  obj_units=ou, mass=f"{mass:.4g}", demo_file=q(_rel(a.demo, out)), moving_body=q(a.moving_body),
-                  reference_body=q(a.reference_body), hand=hand)
-    path = atomic_write_text(out / "task.toml", fill("new_task", grasp=grasp, opening=f"{opening:.4g}", **fields))
+    name = a.name or out.resolve().name
+    fields = {"task.name": name, "task.description": f"{name}: my own task (edit this line)",
+              "reference.name": a.reference_body, "reference.geometry": _rel(a.reference_mesh, out),
+              "reference.units": ru, "reference.pose": toml_item(pose_text(T_world_ref, "rotation")),
+              "moving.name": a.moving_body, "moving.geometry": _rel(a.object_mesh, out), "moving.units": ou,
+              "moving.mass_kg": float(f"{mass:.4g}"), "demo.file": _rel(a.demo, out),
+              "demo.moving_body": a.moving_body, "demo.reference_body": a.reference_body}
+    if a.hand_body:
+        fields.update({"demo.hand_body": a.hand_body, "grasp.T_tool_object": DELETE})
+    path = atomic_write_text(out / "task.toml", _task_text(fields, T, opening, why))
     if a.hand_body:
         return path
     k = _reachable_grasp(path, candidates)
@@ -235,9 +224,20 @@ def _write(a, say) -> Path:
     T, opening = candidates[k]
     say(f"grasp: candidate {k + 1} of {len(candidates)} reaches the start and the goal without a collision "
         f"(the tool {np.linalg.norm(T[:3, 3]) * 1000:.0f} mm from the object's origin, opening {opening * 1000:.0f} mm)")
-    grasp = _grasp_lines(T, f"chosen by new_task.py: the first of {len(candidates)} candidate grasps with which "
-                            "the robot holds the object at the start and the goal without a collision; edit it")
-    return atomic_write_text(out / "task.toml", fill("new_task", grasp=grasp, opening=f"{opening:.4g}", **fields))
+    why = (f"chosen by new_task.py: the first of {len(candidates)} candidates held at the start and the goal "
+           "without a collision")
+    return atomic_write_text(out / "task.toml", _task_text(fields, T, opening, why))
+
+
+def _task_text(fields: dict, T_tool_object: np.ndarray | None, opening: float, why: str) -> str:
+    """The task file: the template filled with ``fields``, the grasp (None: measured from the hand body) and
+    why it is the one written."""
+    grasp = {"grasp.opening_m": float(f"{opening:.4g}")}
+    if T_tool_object is not None:
+        grasp["grasp.T_tool_object"] = toml_item(pose_text(T_tool_object, "rotation"))
+    comments = ({"grasp.T_tool_object": why} if T_tool_object is not None else
+                {"grasp.opening_m": "the grasp is measured from the hand body in the demonstration ([demo] hand_body)"})
+    return fill("new_task", {**fields, **grasp}, comments)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import re
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -14,36 +13,32 @@ from pathlib import Path
 import numpy as np
 
 from mocap_io.atomic import atomic_write_text
-from mocap_io.transforms import matrix_to_rpy
-from pipeline.cache import learned_for_task
-from pipeline.errors import InputError, PipelineError
+from pipeline.core.toml_io import edit_toml, pose_text, toml_item
+from pipeline.learning.cache import learned_for_task
+from pipeline.core.errors import InputError, PipelineError
 from robots.robot_file import resolve_robot
 from tasks import TASK_NAMES, RobotPlacement, resolve_task, with_demo_endpoints
 from pipeline.placement import PlacementConfig, place_robot
 
 
-def _pose_text(T: np.ndarray) -> str:
-    p = ", ".join(f"{v:.4f}" for v in T[:3, 3])
-    r = ", ".join(f"{v:.2f}" for v in np.degrees(matrix_to_rpy(T[:3, :3])))
-    return f"{{ xyz_m = [{p}], rpy_deg = [{r}] }}"
-
-
-def placement_table(name: str, T: np.ndarray, robot_file: str = "", T_tool_object: np.ndarray | None = None) -> str:
+def placement_table(T: np.ndarray, robot_file: str = "", T_tool_object: np.ndarray | None = None) -> dict:
     """The task file's ``[robots.<name>]`` table: the base (and the robot file, and its own grasp)."""
-    extra = f'file = "{robot_file}"\n' if robot_file else ""
-    grasp = "" if T_tool_object is None else f"T_tool_object = {_pose_text(T_tool_object)}\n"
-    return f"[robots.{name}]\n{extra}base = {_pose_text(T)}\n{grasp}"
+    table = {"file": robot_file} if robot_file else {}
+    table["base"] = toml_item(pose_text(T, digits=4))
+    if T_tool_object is not None:
+        table["T_tool_object"] = toml_item(pose_text(T_tool_object, digits=4))
+    return table
 
 
-def write_placement(task_file: Path, name: str, table: str) -> None:
-    """Put ``table`` into the task file: replace the existing ``[robots.<name>]`` table or append it."""
-    text = task_file.read_text()
-    pat = re.compile(r"^\[robots\." + re.escape(name) + r"\]\n(?:(?!^\[).*\n?)*", re.M)
-    if pat.search(text):
-        text = pat.sub(table + "\n", text, count=1)
-    else:
-        text = text.rstrip("\n") + "\n\n" + table
-    atomic_write_text(task_file, text)
+def placement_text(name: str, table: dict) -> str:
+    """``table`` as the lines it takes in a task file."""
+    return edit_toml("", {f"robots.{name}": table}).strip()
+
+
+def write_placement(task_file: Path, name: str, table: dict) -> None:
+    """Put ``table`` into the task file: replace the existing ``[robots.<name>]`` table or add it; every other
+    line, comments included, stays."""
+    atomic_write_text(task_file, edit_toml(task_file.read_text(encoding="utf-8"), {f"robots.{name}": table}))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -76,8 +71,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {task.name}: no base pose in the search reaches the start, the passage and the goal for "
               f"{spec.name}", file=sys.stderr)
         return 1
-    table = placement_table(spec.name, res.T_world_base, ref, t.robot.T_tool_object)
-    print(f"chosen (comfort {res.comfort:.2f}, median planning time {res.median_plan_s:.2f} s):\n\n{table}")
+    table = placement_table(res.T_world_base, ref, t.robot.T_tool_object)
+    print(f"chosen (comfort {res.comfort:.2f}, median planning time {res.median_plan_s:.2f} s):\n\n"
+          f"{placement_text(spec.name, table)}")
     if a.write:
         if task.source is None:
             print("error: the task has no task file to write", file=sys.stderr)

@@ -11,12 +11,12 @@ from dataclasses import replace
 from pathlib import Path
 
 from tasks import TASK_NAMES, resolve_task, with_demo_endpoints
-from ..cache import LearnSettings, learned_for_task
-from ..demonstration import load_demonstration
-from ..errors import PipelineError, PlanningError
-from ..plan_stage import plan_summary, plan_task, write_plan
-from ..planning import CBiRRTConfig, PlanStatus
-from ..planning.api import DEFAULT_METHOD, METHODS
+from pipeline.learning.cache import LearnSettings, learned_for_task
+from pipeline.learning.demonstration import load_demonstration
+from pipeline.core.errors import PipelineError, PlanningError
+from pipeline.plan_stage import plan_summary, plan_task, write_plan
+from pipeline.planning import CBiRRTConfig, PlanStatus
+from pipeline.planning.api import DEFAULT_METHOD, METHODS
 
 __all__ = ["main"]
 

@@ -13,12 +13,11 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from mocap_io import MocapFormatError
 from tasks import TASK_NAMES, get_task, resolve_task
-from ..errors import DemonstrationError, InputError, StageError
-from ..planning.api import DEFAULT_METHOD, METHODS
-from ..retiming import Retimer
-from ..run import RunConfig, run_task
+from pipeline.core.errors import DemonstrationError, InputError, StageError
+from pipeline.planning.api import DEFAULT_METHOD, METHODS
+from pipeline.execution.retiming import Retimer
+from pipeline.run import RunConfig, run_task
 
 __all__ = ["main", "parser"]
 
@@ -88,7 +87,7 @@ class _Progress:
         if self.stage != stage:
             self.close()
             unit = {"learn": "pose", "render": "frame"}.get(stage, "step")
-            self.bar, self.stage = tqdm(total=total, desc=f"      {stage}", unit=unit, leave=False,
+            self.bar, self.stage = tqdm(total=total, desc=f"      {stage}", unit=unit, leave=False, disable=None,
                                         dynamic_ncols=True), stage
         self.bar.update(done - self.bar.n)
 
@@ -132,10 +131,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{task.name} ({task.robot.name}): writing into {out}/", flush=True)
     try:
         rep = run_task(task, out, cfg, say=prog.say, bar=prog.update)
-    except (MocapFormatError, DemonstrationError, InputError) as e:
+    except (DemonstrationError, InputError) as e:
         return _bad_input(e)
     except StageError as e:
-        if isinstance(e.__cause__, (MocapFormatError, DemonstrationError, InputError)):
+        if isinstance(e.__cause__, (DemonstrationError, InputError)):
             return _bad_input(e.__cause__)
         print(f"{task.name}: {e} (partial results and report.json in {out}/)", file=sys.stderr)
         return 1

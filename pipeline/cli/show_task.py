@@ -10,9 +10,9 @@ import numpy as np
 
 from tasks import TASK_NAMES, demo_truth_path, resolve_task, with_demo_endpoints
 from tasks.show import save_task_picture
-from ..demonstration import load_demonstration
-from ..errors import PipelineError
-from ..learning import examine_demonstration, misplaced_message
+from pipeline.learning.demonstration import load_demonstration
+from pipeline.core.errors import PipelineError
+from pipeline.learning.learn import examine_demonstration, misplaced_message
 
 __all__ = ["main", "picture"]
 

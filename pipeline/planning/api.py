@@ -24,11 +24,11 @@ from enum import StrEnum
 
 import numpy as np
 
-from .cbirrt import CBiRRTConfig, PlanResult, PlanStatus
-from .guided import guided_cbirrt
-from .ompl_backend import ompl_rrtconnect
-from .problem import PlanningProblem
-from .validation import validate_path
+from pipeline.planning.cbirrt import CBiRRTConfig, PlanResult, PlanStatus
+from pipeline.planning.guided import guided_cbirrt
+from pipeline.planning.ompl_backend import ompl_rrtconnect
+from pipeline.planning.problem import PlanningProblem
+from pipeline.planning.validation import validate_path
 
 __all__ = ["Method", "METHODS", "DEFAULT_METHOD", "as_method", "plan", "not_applicable", "validated", "uses_pose_constraint",
            "is_applicable"]

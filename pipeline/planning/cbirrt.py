@@ -17,9 +17,9 @@ from typing import Callable, Sequence
 import numpy as np
 
 from mocap_io.transforms import wrap_to_pi
-from .edges import EdgeChecker, PlanStats
-from .problem import PlanningProblem, joint_delta, object_pose, unwrap_path
-from .projection import ProjectionConfig, project
+from pipeline.planning.edges import EdgeChecker, PlanStats
+from pipeline.planning.problem import PlanningProblem, joint_delta, object_pose, unwrap_path
+from pipeline.planning.projection import ProjectionConfig, project
 
 __all__ = ["CBiRRTConfig", "PlanStatus", "PlanResult", "Tree", "constrained_extend", "connect_trees", "grow_goals", "cbirrt"]
 
@@ -41,24 +41,20 @@ class CBiRRTConfig:
     task_space_in_tsr: bool = True  # bounded guiding stages grow in the object's pose space (task_space.py)
     demo_sample_prob: float = 0.5  # task-space targets near a demonstrated pose of the segment (task_space.py)
     demo_target_prob: float = 0.9  # stage targets (the next TSR) near the demonstrated entry into it
-    ts_max_rot_rad: float = 0.15
-    join_m: float = 0.003  # trees this close in pose are joined by small joint-space steps
-    join_rad: float = 0.1  # task-space targets rotate at most this far from their nearest node
+    ts_max_rot_rad: float = 0.15  # task-space targets rotate at most this far from their nearest node (rad)
+    join_m: float = 0.003  # trees this close in position (m) ...
+    join_rad: float = 0.1  # ... and rotation (rad) are joined by small joint-space steps
     # connecting the other tree in the task space: its node nearest in pose plus this (m) per radian of
     # joint-space distance, so it joins from a node in the same arm posture (a null-space swing of the arm
     # with the object in a millimetre passage almost always collides)
     join_posture_m_per_rad: float = 0.02
-    # every bounded guiding TSR is widened by this in translation: its box is the box of the demonstrated
-    # positions in its RVD frame, where a demonstration that runs diagonally through the frame leaves the
-    # start or goal pose in a corner with a few tenths of a millimetre of room across the motion
-    # (hang_tire learned with seed 1: 0.3 mm, no plan on 5 of 5 seeds; with 1-2 mm, solved in about 1 s)
+    # every bounded guiding TSR is widened by this in translation (m): a start or goal pose in a corner of its
+    # box keeps room across the motion (docs/defaults.md)
     guiding_margin_m: float = 0.002
     exit_clearance_m: float = 0.003  # hand-over to/from a free segment: the object at least this clear
     target_clearance_frac: float = 0.3  # other stage targets: at least this fraction of the tightest clearance
-    # a chain of guiding stages that has not reached the goal after this long starts over from the start (new
-    # entries into every TSR), with twice the budget each time; None: never. Run times are heavy-tailed: a
-    # stage can begin from an entry that jams (measured: 3 of 400 trials stuck for 180 s, 13 mm short of the
-    # goal tree), while 397 of 400 solved within 45 s
+    # a chain of guiding stages that has not reached the goal after this long (s) starts over from the start
+    # (new entries into every TSR), with twice the budget each time; None: never (docs/defaults.md)
     restart_after_s: float | None = 45.0
     # tighter than the validation's 1e-3: joint-space interpolation between nodes drifts a little
     projection: ProjectionConfig = ProjectionConfig(tol=3e-4)

@@ -15,8 +15,8 @@ from collections import defaultdict
 
 import numpy as np
 
-from .problem import PlanningProblem
-from .validation import EdgeEnds, motion_bounds
+from pipeline.planning.problem import PlanningProblem
+from pipeline.planning.validation import EdgeEnds, motion_bounds
 
 __all__ = ["PlanStats", "EdgeChecker"]
 
@@ -78,11 +78,6 @@ class EdgeChecker:
     def in_collision(self, q: np.ndarray) -> bool:
         with self.stats.timed("collision_check"):
             return bool(self.problem.checker.in_collision(q, **self._tol_kw))
-
-    def motion_rate(self, q0: np.ndarray, q1: np.ndarray) -> float:
-        """Bound (m per unit of the edge parameter) on the speed of the object's and the gripper's points
-        along the edge q0 -> q1 (see :meth:`motion_rates`)."""
-        return self.motion_rates(q0, q1)[1]
 
     def motion_rates(self, q0: np.ndarray, q1: np.ndarray) -> tuple[float, float]:
         """(object, all) bounds (m per unit of the edge parameter) on the speed along the edge q0 -> q1 of

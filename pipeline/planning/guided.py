@@ -1,12 +1,8 @@
-"""CBiRRT guided by the learned TSR chain (Li & Berenson 2016, Section 4.4 used by the planner), the
-bridge-test sampler of the paper's planner 2, and shortcutting that keeps every constraint.
+"""CBiRRT guided by the learned TSR chain (Li & Berenson 2016, Section 4.4 used by the planner).
 
-The chain. The guiding TSRs are ordered along the demonstration; segment i's TSR holds from the moment the
-object enters it until a configuration in segment i+1's TSR is reached (sampled like a goal: an object
-pose in the next TSR, preferably in the overlap of the two, IK'd from a node of the tree, projected onto
-the stage's constraints). While crossing from TSR i to TSR i+1 the active constraint is their union, so
-the path never leaves the demonstrated corridor, even when the two boxes (each in its own RVD frame)
-barely overlap. A free segment (None) constrains nothing but the pose constraint. Where the chain hands over to or from
+The chain's legs (:mod:`pipeline.planning.chain`) are planned in order; a leg ends at a configuration in the
+next segment's TSR, sampled like a goal: an object pose in the next TSR, preferably in the overlap of the
+two, IK'd from a node of the tree, projected onto the leg's constraints. Where the chain hands over to or from
 a free segment, the target samples in the bounded TSR must also be clear of the scene (by
 ``exit_clearance_m``): a free-space planner cannot start from, or aim at, a nut still on its stud.
 The last stage ends at the task's goal configurations, and new goal configurations keep being sampled.
@@ -15,187 +11,21 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
-from ..tsr import TSR, TSRSet
-from .cbirrt import CBiRRTConfig, PlanResult, PlanStatus, Tree, connect_trees, constrained_extend, uniform_sampler
-from .edges import EdgeChecker, PlanStats
-from .problem import PlanningProblem, object_pose, unwrap_path
-from .projection import project
-from .task_space import PoseTree, _local_rotation, connect_trees_ts, ts_extend
+from pipeline.planning.baselines import bridge_sampler
+from pipeline.planning.chain import ChainLeg, chain_legs, dilated
+from pipeline.planning.cbirrt import CBiRRTConfig, PlanResult, PlanStatus, connect_trees, uniform_sampler
+from pipeline.planning.edges import EdgeChecker, PlanStats
+from pipeline.planning.problem import PlanningProblem, object_pose, unwrap_path
+from pipeline.planning.projection import project
+from pipeline.planning.shortcut import shortcut
+from pipeline.planning.task_space import _local_rotation, connect_trees_ts
 
-__all__ = ["Stage", "chain_stages", "dilated", "guided_cbirrt", "shortcut", "bridge_sampler", "path_length"]
+__all__ = ["guided_cbirrt"]
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class Stage:
-    """One leg of the chain: plan under ``cons`` until a configuration whose object pose is in ``target``
-    (None: the task's goal configurations); ``prefer`` is the region the target samples should also be in
-    (the overlap with the current segment's TSR). ``segment`` indexes the guiding TSRs."""
-
-    segment: int
-    cons: tuple
-    target: object | None = None
-    prefer: object | None = None
-    region: object | None = None  # the guiding region of this stage (a TSR or a union), None when free
-    exit_clearance: bool = False  # target samples must be clear of the scene (the hand-over to/from a free segment)
-    toward_goal: bool = False  # target rotations near the goal's (no free segment left to turn the object in)
-
-    @property
-    def name(self) -> str:
-        return f"segment {self.segment}" + ("" if self.target is None else f" -> {self.segment + 1}")
-
-
-def dilated(t: TSR, margin_m: float) -> TSR:
-    """``t`` with its translation bounds widened by ``margin_m`` on every side (rotation bounds kept)."""
-    if margin_m <= 0:
-        return t
-    B = np.array(t.Bw, dtype=float)
-    B[:3, 0] -= margin_m
-    B[:3, 1] += margin_m
-    return TSR(t.T0_w, t.Tw_e, B)
-
-
-def chain_stages(guiding, pose: tuple, exit_margin_m: float = 0.0) -> list[Stage]:
-    """The stages of the chain for the ordered guiding TSRs (world frame, None = free) and the pose
-    constraints ``pose`` that hold everywhere. Where a bounded segment hands over to a free one, its TSR is
-    widened by ``exit_margin_m`` for that stage: the segment's box ends where the demonstration's feasible
-    ratio changed, which can be a millimetre past the end of the passage, too close to the scene for the
-    hand-over's clearance (remove_nut learned with seed 3: no target clear by 3 mm in 180 s)."""
-    g = list(guiding)
-    if not g:
-        return [Stage(0, tuple(pose))]
-    out = []
-    for i, t in enumerate(g):
-        tg = all(x is not None for x in g[i + 1:])
-        if i == len(g) - 1:
-            out.append(Stage(i, tuple(pose) + ((t,) if t is not None else ()), region=t, toward_goal=True))
-        elif t is None and g[i + 1] is None:
-            continue
-        elif t is None:
-            out.append(Stage(i, tuple(pose), target=g[i + 1], exit_clearance=True, toward_goal=tg))
-        elif g[i + 1] is None:
-            # leave TSR i where the object is clear of the scene: the free segment's planner starts there
-            tx = dilated(t, exit_margin_m)
-            out.append(Stage(i, tuple(pose) + (tx,), target=tx, region=tx, exit_clearance=True))
-        else:
-            u = TSRSet((t, g[i + 1]))
-            out.append(Stage(i, tuple(pose) + (u,), target=g[i + 1], prefer=t, region=u, toward_goal=tg))
-    return out
-
-
-def path_length(path) -> float:
-    P = np.asarray(path)
-    return float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))) if len(P) > 1 else 0.0
-
-
-def shortcut(problem: PlanningProblem, edges: EdgeChecker, path: list, cons: tuple, cfg: CBiRRTConfig,
-             rng: np.random.Generator, deadline: float, task_space: bool = False) -> list:
-    """Random shortcuts that keep the constraints: the constrained extension (projection and edge checks;
-    in the task space with ``task_space``, as the stage was planned) is re-run from path[i] toward
-    path[j]; the detour is replaced when the extension reaches path[j] exactly and is shorter in joint
-    space."""
-    path = list(path)
-    for it in range(cfg.shortcut_iters):
-        if len(path) < 3 or time.perf_counter() > deadline:
-            break
-        if it == 0 and cfg.shortcut_whole_first:  # a free stage's whole detour often goes in one piece
-            i, j = 0, len(path) - 1
-        else:
-            i, j = sorted(rng.choice(len(path), 2, replace=False).tolist())
-        if j - i < 2:
-            continue
-        # any replacement is at least as long as the straight joint-space line, so a detour within
-        # ``cfg.shortcut_min_gain`` of it cannot shrink enough to pay for the (costly, in a passage) re-run
-        old_len = path_length(path[i:j + 1])
-        if old_len - float(np.linalg.norm(np.asarray(path[j]) - np.asarray(path[i]))) <= cfg.shortcut_min_gain * old_len:
-            edges.stats.counts["shortcut_skipped"] += 1
-            continue
-        with edges.stats.timed("shortcut"):
-            new = _shortcut_detour(problem, edges, path[i], path[j], old_len, cons, cfg, task_space)
-        if new is not None:
-            path = path[:i] + new + path[j + 1:]
-    return path
-
-
-class _EdgeLog:
-    """Stands in for the edge checker during a shortcut's extension: every edge is taken as free and kept,
-    to be checked once the detour is known to be shorter (:func:`_shortcut_detour`)."""
-
-    def __init__(self, edges: EdgeChecker):
-        self.stats = edges.stats
-        self.edges: list = []
-
-    def free(self, q0: np.ndarray, q1: np.ndarray) -> bool:
-        self.edges.append((q0, q1))
-        return True
-
-
-def _extend_to(problem: PlanningProblem, edges, q_from, q_to, cons: tuple, cfg: CBiRRTConfig, task_space: bool):
-    """The constrained extension (in the task space with ``task_space``) from q_from toward q_to: (detour or
-    None when it does not reach q_to exactly)."""
-    if task_space:
-        tree = PoseTree(problem, [q_from])
-        k, reached = ts_extend(problem, edges, tree, 0, object_pose(problem, q_to), q_to, cons, cfg, connect=True)
-    else:
-        tree = Tree([q_from])
-        k, reached = constrained_extend(problem, edges, tree, 0, q_to, cons, cfg, connect=True)
-    if not reached:
-        return None
-    new = tree.path_to(k)
-    return new if np.array_equal(new[-1], q_to) else None
-
-
-def _shortcut_detour(problem: PlanningProblem, edges: EdgeChecker, q_from, q_to, old_len: float, cons: tuple,
-                     cfg: CBiRRTConfig, task_space: bool):
-    """The detour from q_from to q_to that replaces a stretch of length ``old_len``, or None.
-
-    The extension's steps depend on its projections, not on its edge checks (an edge in collision only ends
-    it), so it runs first with every edge taken as free, and the edges are checked, in order, only for a
-    detour that reaches q_to and is shorter (a third of the detours that reach are not). An edge in
-    collision before the last one is where the checked extension would have stopped: no detour. At the
-    last one the checked extension might have gone on (the task-space extension's null-space join tries
-    again), so it is run as before. Same detours as checking every edge on the way."""
-    log = _EdgeLog(edges)
-    new = _extend_to(problem, log, q_from, q_to, cons, cfg, task_space)
-    if new is None or path_length(new) >= old_len - 1e-9:
-        return None
-    for n, (q0, q1) in enumerate(log.edges):
-        if not edges.free(q0, q1):
-            if n < len(log.edges) - 1:
-                return None
-            new = _extend_to(problem, edges, q_from, q_to, cons, cfg, task_space)
-            return new if new is not None and path_length(new) < old_len - 1e-9 else None
-    return new
-
-
-def bridge_sampler(problem: PlanningProblem, edges: EdgeChecker, cfg: CBiRRTConfig, uniform_share: float = 0.5,
-                   tries: int = 10):
-    """Hsu et al. 2003's bridge test mixed with uniform samples: q1 in collision, q2 ~ N(q1, sigma) in
-    collision, their midpoint free -> a sample in a narrow passage."""
-    lo, hi = problem.robot.lower, problem.robot.upper
-
-    def sample(rng, tree):
-        if rng.random() < uniform_share:
-            return rng.uniform(lo, hi)
-        for _ in range(tries):
-            q1 = rng.uniform(lo, hi)
-            if not edges.in_collision(q1):
-                continue
-            q2 = np.clip(q1 + rng.normal(0.0, cfg.bridge_sigma_rad, len(q1)), lo, hi)
-            if not edges.in_collision(q2):
-                continue
-            qm = (q1 + q2) / 2
-            if not edges.in_collision(qm):
-                edges.stats.counts["bridge_samples"] += 1
-                return qm
-        return None
-
-    return sample
 
 
 def _region_sampler(problem: PlanningProblem, edges: EdgeChecker, target, prefer, cons: tuple, cfg: CBiRRTConfig,
@@ -270,7 +100,7 @@ def guided_cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRR
     edges = EdgeChecker(problem, coarse_m=cfg.coarse_m, stats=stats)
     pose = tuple(problem.constraints) if use_pose else ()
     guiding = [None if t is None else dilated(t, cfg.guiding_margin_m) for t in problem.guiding] if use_guiding else ()
-    stages = chain_stages(guiding, pose, exit_margin_m=2 * cfg.exit_clearance_m)
+    stages = chain_legs(guiding, pose, exit_margin_m=2 * cfg.exit_clearance_m)
     base = bridge_sampler(problem, edges, cfg) if sampler == "bridge" else uniform_sampler(problem)
     budget = cfg.restart_after_s if (cfg.restart_after_s and len(stages) > 1) else None
     attempts = 0
@@ -386,7 +216,7 @@ def _chain_attempt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiR
                       edge_constraints=tuple(edge_cons)), False
 
 
-def _entry_poses(problem: PlanningProblem, stage: Stage, share: float = 0.3):
+def _entry_poses(problem: PlanningProblem, stage: ChainLeg, share: float = 0.3):
     """The first ``share`` of the next segment's demonstrated poses (world frame), or None."""
     k = stage.segment + 1
     if not problem.guiding_poses or k >= len(problem.guiding_poses) or stage.target is None:

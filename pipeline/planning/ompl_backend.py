@@ -14,9 +14,9 @@ import time
 
 import numpy as np
 
-from .cbirrt import CBiRRTConfig, PlanResult, PlanStatus
-from .edges import EdgeChecker, PlanStats
-from .problem import PlanningProblem
+from pipeline.planning.cbirrt import CBiRRTConfig, PlanResult, PlanStatus
+from pipeline.planning.edges import EdgeChecker, PlanStats
+from pipeline.planning.problem import PlanningProblem
 
 __all__ = ["ompl_available", "ompl_rrtconnect"]
 
@@ -28,15 +28,9 @@ def ompl_available() -> bool:
     return importlib.util.find_spec("ompl") is not None
 
 
-def ompl_rrtconnect(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRRTConfig = CBiRRTConfig()) -> PlanResult:
+def _seed_once(ou, rng: np.random.Generator) -> None:
+    """Seed OMPL's generator from ``rng`` once per process (OMPL refuses a second seed), and quiet its log."""
     global _seeded
-    if not ompl_available():
-        return PlanResult(PlanStatus.FAILURE, None, 0.0, {}, "the ompl package is not installed (pip install ompl)")
-    # OMPL is imported here, on first use: it is optional and takes ~0.5 s to import
-    from ompl import base as ob
-    from ompl import geometric as og
-    from ompl import util as ou
-
     if not _seeded:
         try:
             ou.RNG.setSeed(int(rng.integers(1, 2**31 - 1)))
@@ -47,6 +41,17 @@ def ompl_rrtconnect(problem: PlanningProblem, rng: np.random.Generator, cfg: CBi
         ou.setLogLevel(ou.LogLevel.LOG_WARN)
     except Exception:  # noqa: BLE001
         pass
+
+
+def ompl_rrtconnect(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRRTConfig = CBiRRTConfig()) -> PlanResult:
+    if not ompl_available():
+        return PlanResult(PlanStatus.FAILURE, None, 0.0, {}, "the ompl package is not installed (pip install ompl)")
+    # OMPL is imported here, on first use: it is optional and takes ~0.5 s to import
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    _seed_once(ou, rng)
     t0 = time.perf_counter()
     stats = PlanStats()
     edges = EdgeChecker(problem, coarse_m=cfg.coarse_m, stats=stats)

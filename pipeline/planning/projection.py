@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mocap_io.transforms import make_pose, matrix_to_rotvec, rpy_to_matrix
-from ..tsr import TSR, TSRSet, closest_rpy
+from pipeline.core.tsr import TSR, TSRSet, closest_rpy
 
 __all__ = ["ProjectionConfig", "nearest_in_bounds", "project"]
 

@@ -16,10 +16,10 @@ import time
 import numpy as np
 
 from mocap_io.transforms import matrix_to_rotvec, rotvec_to_matrix
-from .cbirrt import CBiRRTConfig, Tree, grow_goals
-from .edges import EdgeChecker
-from .problem import PlanningProblem, joint_delta, unwrap_path
-from .projection import project
+from pipeline.planning.cbirrt import CBiRRTConfig, Tree, grow_goals
+from pipeline.planning.edges import EdgeChecker
+from pipeline.planning.problem import PlanningProblem, joint_delta, unwrap_path
+from pipeline.planning.projection import project
 
 __all__ = ["PoseTree", "ts_extend", "connect_trees_ts"]
 
@@ -61,9 +61,6 @@ class PoseTree(Tree):
             d = d + w_q_m * np.linalg.norm(joint_delta(self.problem.robot, q, Q), axis=1)
         return int(np.argmin(d))
 
-    def nearest_q(self, q) -> int:
-        return int(np.argmin(np.sum((np.array(self.Q) - q) ** 2, axis=1)))
-
 
 def _pose_error(T_from: np.ndarray, T_to: np.ndarray) -> np.ndarray:
     return np.r_[T_to[:3, 3] - T_from[:3, 3], matrix_to_rotvec(T_to[:3, :3] @ T_from[:3, :3].T)]
@@ -79,6 +76,23 @@ def _keeps(problem: PlanningProblem, q0: np.ndarray, q1: np.ndarray, cons: tuple
         if any(c.distance(T) > lim for c in cons):
             return False
     return True
+
+
+def _ts_step(R, q: np.ndarray, point: np.ndarray, e_step: np.ndarray, q_target: np.ndarray | None,
+             lam2: float) -> np.ndarray:
+    """One damped-least-squares step of the tool point toward the object-pose error ``e_step`` (6,), with a
+    null-space pull toward ``q_target`` when given; joint steps of at most 0.1 rad, inside the limits."""
+    J, _ = R.jacobian(q, point)
+    JJ = J @ J.T + lam2 * np.eye(6)
+    dq = J.T @ np.linalg.solve(JJ, e_step)
+    if q_target is not None:
+        # null-space pull toward the target configuration
+        dn = (q_target - q) * 0.5
+        dq = dq + dn - J.T @ np.linalg.solve(JJ, J @ dn)
+    m = np.abs(dq).max()
+    if m > 0.1:
+        dq *= 0.1 / m
+    return np.clip(q + dq, R.lower, R.upper)
 
 
 def ts_extend(problem: PlanningProblem, edges: EdgeChecker, tree: PoseTree, i: int, T_target: np.ndarray,
@@ -106,19 +120,8 @@ def ts_extend(problem: PlanningProblem, edges: EdgeChecker, tree: PoseTree, i: i
         elif q_target is None and ep < 1e-4 and er < 1e-3:
             return i, True
         s = min(1.0, step_m / max(ep, 1e-12), step_rot_rad / max(er, 1e-12))
-        e_step = e * s
         with st.timed("ts_step"):
-            J, _ = R.jacobian(q, point)
-            JJ = J @ J.T + lam2 * np.eye(6)
-            dq = J.T @ np.linalg.solve(JJ, e_step)
-            if q_target is not None:
-                # null-space pull toward the target configuration
-                dn = (q_target - q) * 0.5
-                dq = dq + dn - J.T @ np.linalg.solve(JJ, J @ dn)
-            m = np.abs(dq).max()
-            if m > 0.1:
-                dq *= 0.1 / m
-            q_new = np.clip(q + dq, R.lower, R.upper)
+            q_new = _ts_step(R, q, point, e * s, q_target, lam2)
         if cons:
             with st.timed("projection"):
                 qp = project(problem, q_new, cons, cfg.projection)
@@ -185,6 +188,19 @@ def _local_rotation(T_near: np.ndarray, T_rand: np.ndarray, max_rad: float) -> n
     return out
 
 
+def _closest_approach(S: PoseTree, G: PoseTree) -> tuple[float, float]:
+    """How close the trees came (position m, angle rad): tells a blocked passage from a slow search."""
+    P, Rg = np.array(G.P).reshape(-1, 3), np.array(G.R).reshape(-1, 3, 3)
+    best = (np.inf, np.inf)
+    for p_, r_ in zip(S.P, S.R) if len(P) else ():
+        dp = np.linalg.norm(P - p_, axis=1)
+        k = int(np.argmin(dp))
+        ang = float(np.arccos(np.clip((np.trace(Rg[k] @ r_.T) - 1) / 2, -1, 1)))
+        if dp[k] < best[0]:
+            best = (float(dp[k]), ang)
+    return best
+
+
 def connect_trees_ts(problem: PlanningProblem, edges: EdgeChecker, starts, goals, cons: tuple, region,
                      cfg: CBiRRTConfig, rng: np.random.Generator, deadline: float, goal_sampler=None,
                      demo_poses: np.ndarray | None = None, R_pref: np.ndarray | None = None):
@@ -235,14 +251,6 @@ def connect_trees_ts(problem: PlanningProblem, edges: EdgeChecker, starts, goals
             return list(unwrap_path(problem.robot, path)), {"iterations": it, "tree_sizes": [len(S), len(G)],
                                                             "extension": "task space"}
         A, B, a_is_start = B, A, not a_is_start
-    # how close the trees came (position, angle): tells a blocked passage from a slow search
-    P, Rg = np.array(G.P).reshape(-1, 3), np.array(G.R).reshape(-1, 3, 3)
-    best = (np.inf, np.inf)
-    for p_, r_ in zip(S.P, S.R) if len(P) else ():
-        dp = np.linalg.norm(P - p_, axis=1)
-        k = int(np.argmin(dp))
-        ang = float(np.arccos(np.clip((np.trace(Rg[k] @ r_.T) - 1) / 2, -1, 1)))
-        if dp[k] < best[0]:
-            best = (float(dp[k]), ang)
+    best = _closest_approach(S, G)
     return None, {"iterations": it, "tree_sizes": [len(S), len(G)], "extension": "task space",
                   "closest_m_rad": [round(best[0], 5), round(best[1], 4)]}

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mocap_io.transforms import rotation_angle
-from .problem import PlanningProblem, object_pose
+from pipeline.planning.problem import PlanningProblem, object_pose
 
 __all__ = ["lever_arms", "motion_bounds", "EdgeEnd", "EdgeEnds", "edge_steps", "ValidationReport", "validate_path"]
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.cache import learned_for_task
+from pipeline.learning.cache import learned_for_task
 from pipeline.cli.place_robot import placement_table, write_placement
 from pipeline.placement import PlacementConfig, place_robot
 from tasks import RobotPlacement, load_task_file, resolve_task, with_demo_endpoints
@@ -14,9 +14,9 @@ from tasks import RobotPlacement, load_task_file, resolve_task, with_demo_endpoi
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_a_small_search_finds_a_base_that_plans():
+def test_a_small_search_finds_a_base_that_plans(learned_dir):
     task = resolve_task("remove_nut")
-    learned = learned_for_task(task, ROOT / "results" / "learned" / "remove_nut").constraints
+    learned = learned_for_task(task, learned_dir("remove_nut") / "remove_nut").constraints
     task = with_demo_endpoints(task, learned.T_ref_obj)
     t = replace(task, robot=RobotPlacement("panda", np.eye(4), {}, ""))
     cfg = PlacementConfig(distances_m=(0.45, 0.9), turns_deg=(0.0,), heights_above_base_m=(0.1,), planned=2,
@@ -32,9 +32,11 @@ def test_the_written_table_is_the_robots_placement(tmp_path):
     f = tmp_path / "remove_nut" / "task.toml"
     T = np.eye(4)
     T[:3, 3] = [0.3, 0.4, 0.25]
-    write_placement(f, "panda", placement_table("panda", T))  # replaces the table that is there
-    write_placement(f, "kinova", placement_table("kinova", T))
+    before = [line for line in f.read_text().splitlines() if line.lstrip().startswith("#")]
+    write_placement(f, "panda", placement_table(T))  # replaces the table that is there
+    write_placement(f, "kinova", placement_table(T))
     t = load_task_file(f)
     assert t.robot_names == ("pr2", "panda", "kinova")
     assert np.allclose(t.for_robot("panda").T_world_base, T, atol=1e-4)
     assert f.read_text().count("[robots.panda]") == 1
+    assert [line for line in f.read_text().splitlines() if line.lstrip().startswith("#")] == before  # comments kept

@@ -13,8 +13,8 @@ def test_a_goal_in_the_corner_of_its_guiding_box_is_left_through_the_margin(clie
     box of the demonstrated positions in an RVD frame the motion crosses diagonally, leaves the goal pose
     0.3 mm of room on two sides; planning seeds 0-3 all failed at 60 s there before the planner widened
     the guiding TSRs by ``CBiRRTConfig.guiding_margin_m``."""
-    from pipeline.guiding import frame_coordinates
-    from pipeline.learning import load_learned
+    from pipeline.learning.guiding import frame_coordinates
+    from pipeline.learning.learn import load_learned
     from pipeline.planning import CBiRRTConfig, object_pose
     from pipeline.plan_stage import plan_task, problem_for_task
     from tasks import build_scene, get_task
@@ -34,16 +34,15 @@ def test_a_goal_in_the_corner_of_its_guiding_box_is_left_through_the_margin(clie
     assert res.stats["validation"]["ok"]
 
 
-def test_the_race_returns_the_first_validated_path():
+def test_the_race_returns_the_first_validated_path(learned_dir):
     """Section 6's race on remove_nut (no hard requirement, so both entrants run): the winner's path is
     validated again in the parent, and the result names the entrants and the winner."""
-    from pipeline.learning import load_learned
+    from pipeline.learning.learn import load_learned
     from pipeline.planning import CBiRRTConfig, PlanStatus
     from pipeline.plan_stage import RACE_ENTRANTS, plan_task
     from tasks import get_task
 
-    root = Path(__file__).resolve().parents[2]
-    learned = load_learned(root / "results" / "learned" / "remove_nut" / "learned.json")
+    learned = load_learned(learned_dir("remove_nut") / "remove_nut" / "learned.json")
     tp = plan_task(get_task("remove_nut"), learned, "race", replace(CBiRRTConfig(), timeout_s=60.0), seed=0)
     res = tp.result
     assert res.status is PlanStatus.SUCCESS, res.reason
@@ -52,15 +51,14 @@ def test_the_race_returns_the_first_validated_path():
     assert np.allclose(res.path[0], tp.problem.q_start)
 
 
-def test_the_race_on_a_task_with_a_hard_requirement_runs_only_the_pose_keeping_entrant():
+def test_the_race_on_a_task_with_a_hard_requirement_runs_only_the_pose_keeping_entrant(learned_dir):
     """On the cup, plain CBiRRT may tilt it: the race starts only the entrant that keeps the pose constraint."""
-    from pipeline.learning import load_learned
+    from pipeline.learning.learn import load_learned
     from pipeline.planning import CBiRRTConfig, PlanStatus
     from pipeline.plan_stage import plan_task
     from tasks import get_task
 
-    root = Path(__file__).resolve().parents[2]
-    learned = load_learned(root / "results" / "learned" / "retrieve_cup" / "learned.json")
+    learned = load_learned(learned_dir("retrieve_cup") / "retrieve_cup" / "learned.json")
     res = plan_task(get_task("retrieve_cup"), learned, "race", replace(CBiRRTConfig(), timeout_s=60.0), seed=0).result
     assert res.status is PlanStatus.SUCCESS, res.reason
     assert res.stats["entrants"] == ["cbirrt-guiding-pose"] and res.stats["winner"] == "cbirrt-guiding-pose"
@@ -72,9 +70,9 @@ def test_a_goal_outside_the_last_guiding_tsr_widens_it_and_a_tilted_one_is_refus
     from types import SimpleNamespace
 
     from mocap_io.transforms import make_pose, rpy_to_matrix
-    from pipeline.errors import PlanningError
+    from pipeline.core.errors import PlanningError
     from pipeline.plan_stage import _reach_ends
-    from pipeline.tsr import TSR
+    from pipeline.core.tsr import TSR
     last = TSR(np.eye(4), np.eye(4), np.array([[-0.001, 0.001]] * 3 + [[-0.02, 0.02]] * 2 + [[-0.1, 0.1]]))
     upright = TSR(np.eye(4), np.eye(4), np.array([[-np.inf, np.inf]] * 3 + [[-0.1, 0.1]] * 2 + [[-np.inf, np.inf]]))
     goal = make_pose(rpy_to_matrix(np.array([0.0, 0.0, np.pi / 2])), [0, 0, 0])
@@ -91,7 +89,7 @@ def test_a_start_resting_in_contact_is_moved_out_and_one_deep_inside_is_refused(
     """A demonstration's first pose with the cup 0.2 mm into the shelf board: moved just out of it and
     planned from there; 5 mm into it: refused at once with the depth."""
     from mocap_io.transforms import translation
-    from pipeline.errors import PlanningError
+    from pipeline.core.errors import PlanningError
     from pipeline.plan_stage import settled_task
     from tasks import build_scene, get_task
     task = get_task("retrieve_cup")

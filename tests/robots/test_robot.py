@@ -3,7 +3,6 @@ import pybullet as pb
 import pytest
 
 from mocap_io.transforms import axis_angle_matrix, make_pose, pose_from_pq
-from pipeline.errors import IKError
 from robots.collision import PyBulletArmChecker
 from robots.self_collision import self_collision_pairs
 from robots.kinematics import IKConfig
@@ -85,8 +84,6 @@ def test_ik_failure_says_how_far(robot, rng):
     r = robot.ik(T, rng, cfg=IKConfig(max_restarts=2))
     assert not r.success and r.q is None
     assert r.pos_err_m > 1.0 and "cm" in r.reason
-    with pytest.raises(IKError, match=f"outside the reach of the {robot.name} arm"):
-        robot.ik_or_raise(T, rng, "the goal pose", cfg=IKConfig(max_restarts=1))
 
 
 def test_ik_is_deterministic_for_a_seed(robot):

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from pipeline.demonstration import load_demonstration
-from pipeline.demonstration import AlignConfig
+from pipeline.learning.demonstration import load_demonstration
+from pipeline.learning.demonstration import AlignConfig
 from tasks import build_scene, get_task
 from tasks.clearance import _min_span, _nearest_gaps, _slide, _spans, pose_gap_m, tightest_clearance
 

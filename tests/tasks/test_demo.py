@@ -8,7 +8,7 @@ import pytest
 import mocap_io
 from mocap_io.transforms import inv_pose
 from tasks import PAPER_TASKS, build_scene, demo_path, demo_truth_path, get_task
-from tasks.demo import DEMO_SEEDS, noiseless_path, passage_exit, synthesize_demo
+from tasks.generators import DEMO_SEEDS, noiseless_path, passage_exit, synthesize_demo
 
 
 @pytest.mark.parametrize("name", PAPER_TASKS)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tasks import PAPER_TASKS, TASK_NAMES, build_scene, demo_truth_path, get_task
-from tasks.demo import noiseless_path
+from tasks.generators import noiseless_path
 from tasks.reach import start_goal_configurations, track_path_from_any
 
 

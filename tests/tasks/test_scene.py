@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from mocap_io.transforms import pq_from_pose
-from pipeline.demonstration import load_demonstration
+from pipeline.learning.demonstration import load_demonstration
 from tasks import build_scene, get_task
 from tasks.scene import FREE_RUN_WHOLE_CHECK
 

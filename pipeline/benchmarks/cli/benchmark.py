@@ -17,7 +17,7 @@ from tqdm import tqdm
 
 from pipeline.benchmarks.paper import QUICK, QUICK_BASELINES, BenchmarkConfig, run_benchmark
 from pipeline.benchmarks.report import summary_frame, write_reports
-from pipeline.errors import PipelineError
+from pipeline.core.errors import PipelineError
 from tasks import resolve_task
 from pipeline.planning.api import METHODS
 
@@ -32,7 +32,7 @@ def _list(s: str, known, what: str, ap) -> tuple | None:
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--tasks", default="all", help="'all', or comma-separated built-in task names or task files")
     ap.add_argument("--methods", default="all", help="'all' (the paper's four planners and OMPL) or comma-separated: "
@@ -50,9 +50,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="a first look in about 10 min on 2 cores: 5 trials x 30 s "
                     "of the default method on every task, plus CBiRRT on two tasks (overrides --trials, "
                     "--timeout-s, --methods)")
-    a = ap.parse_args(argv)
+    return ap
 
 
+def _config(a, ap) -> tuple[BenchmarkConfig, object]:
+    """The benchmark's configuration and its extra baseline trials, from the parsed arguments."""
     tasks = None if a.tasks == "all" else tuple(x.strip() for x in a.tasks.split(",") if x.strip())
     for t in tasks or ():
         try:
@@ -76,16 +78,20 @@ def main(argv: list[str] | None = None) -> int:
     robots = tuple(x.strip() for x in a.robots.split(",") if x.strip())
     if not robots:
         ap.error("--robots: give at least one robot")
-    cfg = replace(cfg, robots=robots)
+    return replace(cfg, robots=robots), extra
 
 
+def main(argv: list[str] | None = None) -> int:
+    ap = _parser()
+    a = ap.parse_args(argv)
+    cfg, extra = _config(a, ap)
     bar = None
     t0 = time.time()
 
     def progress(k, n, row):
         nonlocal bar
         if bar is None:
-            bar = tqdm(total=n, unit="trial", dynamic_ncols=True)
+            bar = tqdm(total=n, unit="trial", dynamic_ncols=True, disable=None)
         bar.update(1)
         bar.set_postfix_str(f"{row.get('robot', '')} {row['task']} {row['method']} s{row['seed']}: {row['status']} "
                             f"{float(row['time_s']):.1f} s")

@@ -10,9 +10,9 @@ from pathlib import Path
 
 from mocap_io.atomic import atomic_write_text
 from pipeline.benchmarks.paper import cpu_times, steal_share
-from pipeline.sources import git_commit
+from pipeline.core.sources import git_commit
 from pipeline.benchmarks.execution import bench_run_dir
-from pipeline.errors import StageError
+from pipeline.core.errors import StageError
 from pipeline.run import RunConfig, run_task
 from tasks import TASK_NAMES, resolve_task
 

@@ -16,7 +16,7 @@ from tqdm import tqdm
 from mocap_io.atomic import atomic_write_text
 from pipeline.benchmarks.faults import FaultConfig, fault_rows
 from pipeline.benchmarks.machine import machine_info
-from pipeline.sources import git_commit
+from pipeline.core.sources import git_commit
 from tasks import TASK_NAMES
 
 UNIT = {"shift": "mm", "turn": "deg", "grasp": "mm", "none": ""}
@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     cfg = FaultConfig(seeds=tuple(range(a.seeds)), axes=tuple("xyz".index(c) for c in a.axes))
     units = [(t, s) for t in tasks for s in cfg.seeds]
     rows, t0 = [], time.perf_counter()
-    with ProcessPoolExecutor(a.jobs) as pool, tqdm(total=len(units), unit="plan", desc="faults") as bar:
+    with ProcessPoolExecutor(a.jobs) as pool, tqdm(total=len(units), unit="plan", desc="faults", disable=None) as bar:
         futs = [pool.submit(fault_rows, t, s, cfg, a.learned) for t, s in units]
         for f in as_completed(futs):
             rows += f.result()

@@ -20,7 +20,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mocap_io.atomic import atomic_write_text
-from pipeline.sources import git_commit
+from pipeline.core.sources import git_commit
 from pipeline.benchmarks.mocap_fuzz import judge, mutate, sources
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -44,7 +44,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         srcs = sources(a.data, rng, tmp)
-        for k in tqdm(range(a.cases), desc="fuzz", unit="case"):
+        for k in tqdm(range(a.cases), desc="fuzz", unit="case", disable=None):
             name, text, n_bodies = srcs[int(rng.integers(len(srcs)))]
             case = mutate(name, text, rng, n_bodies)
             command = "info" if rng.random() < 0.2 else "convert"

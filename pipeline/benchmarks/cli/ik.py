@@ -8,7 +8,7 @@ from pathlib import Path
 
 from mocap_io.atomic import atomic_write_text
 from pipeline.benchmarks.ik import ik_benchmark
-from pipeline.sources import git_commit
+from pipeline.core.sources import git_commit
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)

@@ -9,7 +9,7 @@ from pathlib import Path
 from mocap_io.atomic import atomic_write_text
 from pipeline.benchmarks.machine import machine_info
 from pipeline.benchmarks.learning import bench_segmentation, bench_task
-from pipeline.sources import git_commit
+from pipeline.core.sources import git_commit
 from tasks import PAPER_TASKS
 
 

@@ -10,10 +10,10 @@ import io
 from pathlib import Path
 import sys
 
-from pipeline.bullet import pb
+from pipeline.core.bullet import pb
 from mocap_io.atomic import atomic_write_text
-from pipeline.sources import git_commit
-from pipeline.learning import load_learned
+from pipeline.core.sources import git_commit
+from pipeline.learning.learn import load_learned
 from pipeline.plan_stage import plan_task
 from pipeline.planning import CBiRRTConfig
 from pipeline.benchmarks.execution import bench_run_dir

@@ -10,7 +10,7 @@ from pathlib import Path
 from mocap_io.atomic import atomic_write_text
 from pipeline.benchmarks.machine import machine_info
 from pipeline.benchmarks.main_command import main_command_runs
-from pipeline.sources import git_commit
+from pipeline.core.sources import git_commit
 from tasks import TASK_NAMES
 
 

@@ -17,7 +17,7 @@ import tempfile
 import numpy as np
 
 from mocap_io.atomic import atomic_write_text
-from pipeline.sources import git_commit
+from pipeline.core.sources import git_commit
 from pipeline.benchmarks.machine import machine_info
 from pipeline.benchmarks.mocap_speed import MEASUREMENTS, make_take, measure
 

@@ -20,9 +20,9 @@ from pipeline.benchmarks.cli import benchmark
 from pipeline.benchmarks.machine import machine_info
 from pipeline.benchmarks.paper import read_trials
 from pipeline.benchmarks.scaling import CLEARANCES_MM, OBSTACLE_COUNTS, nut_variant, obstacle_variants
-from pipeline.paths import user_cache_dir
+from pipeline.core.paths import user_cache_dir
 from pipeline.planning.api import DEFAULT_METHOD
-from pipeline.sources import git_commit
+from pipeline.core.sources import git_commit
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after the backend)

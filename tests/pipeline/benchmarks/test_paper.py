@@ -14,9 +14,13 @@ import pytest
 from pipeline.benchmarks.paper import read_trials
 
 ROOT = Path(__file__).resolve().parents[3]
-LEARNED = ROOT / "results" / "learned"
 SCRIPT = [sys.executable, str(ROOT / "scripts" / "benchmark.py")]
-TINY = ["--tasks", "retrieve_cup", "--timeout-s", "30", "--learned", str(LEARNED)]
+
+
+@pytest.fixture(scope="module")
+def tiny(learned_dir):
+    """A tiny benchmark's arguments: the cup, 30 s, constraints learned for this test session."""
+    return ["--tasks", "retrieve_cup", "--timeout-s", "30", "--learned", str(learned_dir("retrieve_cup"))]
 
 
 def _env():
@@ -29,12 +33,12 @@ def _keys(df):
     return [(r.task, r.method, int(r.seed)) for r in df.itertuples()]
 
 
-def test_tiny_benchmark_on_a_local_cluster(tmp_path):
+def test_tiny_benchmark_on_a_local_cluster(tmp_path, tiny):
     from pipeline.benchmarks.paper import BenchmarkConfig, run_benchmark
     from pipeline.benchmarks.report import write_reports
 
     cfg = BenchmarkConfig(tasks=("retrieve_cup",), methods=("cbirrt-guiding-pose", "cbirrt"), trials=2,
-                          timeout_s=30.0, learned_dir=str(LEARNED))
+                          timeout_s=30.0, learned_dir=tiny[-1])
     seen = []
     df = run_benchmark(cfg, tmp_path, workers=2, progress=lambda k, n, row: seen.append((k, n)))
     assert sorted(_keys(df)) == sorted([("retrieve_cup", m, s) for m in cfg.methods for s in (0, 1)])
@@ -52,8 +56,8 @@ def test_tiny_benchmark_on_a_local_cluster(tmp_path):
     assert Path(files["times"]).stat().st_size > 5000
 
 
-def test_resume_after_a_kill_loses_nothing_and_duplicates_nothing(tmp_path):
-    args = SCRIPT + TINY + ["--methods", "cbirrt-guiding-pose", "--trials", "3", "--workers", "1", "--out", str(tmp_path)]
+def test_resume_after_a_kill_loses_nothing_and_duplicates_nothing(tmp_path, tiny):
+    args = SCRIPT + tiny + ["--methods", "cbirrt-guiding-pose", "--trials", "3", "--workers", "1", "--out", str(tmp_path)]
     p = subprocess.Popen(args, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     t0 = time.time()
     try:
@@ -117,9 +121,9 @@ def dask_cluster(n_workers: int):
                 os.killpg(p.pid, signal.SIGKILL)
 
 
-def test_runs_through_a_running_scheduler(tmp_path):
+def test_runs_through_a_running_scheduler(tmp_path, tiny):
     with dask_cluster(1) as (addr, env, _):
-        args = SCRIPT + TINY + ["--methods", "cbirrt-guiding-pose,cbirrt", "--trials", "1", "--scheduler", addr,
+        args = SCRIPT + tiny + ["--methods", "cbirrt-guiding-pose,cbirrt", "--trials", "1", "--scheduler", addr,
                                 "--out", str(tmp_path)]
         r = subprocess.run(args, env=env, capture_output=True, text=True, timeout=600)
         assert r.returncode == 0, r.stderr[-2000:]
@@ -129,26 +133,26 @@ def test_runs_through_a_running_scheduler(tmp_path):
         assert df["worker"].str.startswith("tcp://127.0.0.1").all()
 
 
-def test_bad_arguments_exit_2_with_one_line(tmp_path, capsys):
+def test_bad_arguments_exit_2_with_one_line(tmp_path, capsys, tiny):
     from pipeline.benchmarks.cli.benchmark import main
 
     with pytest.raises(SystemExit) as e:
         main(["--tasks", "no_such_task", "--out", str(tmp_path)])
     assert e.value.code == 2 and "unknown task 'no_such_task'" in capsys.readouterr().err
     (tmp_path / "trials.parquet").write_text("not parquet")
-    assert main(TINY + ["--trials", "1", "--out", str(tmp_path)]) == 2
+    assert main(tiny + ["--trials", "1", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "cannot be read" in err and [ln for ln in err.splitlines() if ln.startswith("error:")] == [err.strip()]
     assert (tmp_path / "trials.parquet").read_text() == "not parquet"  # never overwritten
 
 
-def test_a_worker_killed_in_a_trial_loses_nothing_and_duplicates_nothing(tmp_path):
+def test_a_worker_killed_in_a_trial_loses_nothing_and_duplicates_nothing(tmp_path, tiny):
     """A dask worker process killed (SIGKILL) in the middle of its trial: its nanny starts a new one, the
     scheduler runs the trial again, and the rows come out complete and unique."""
     import psutil
 
     with dask_cluster(2) as (addr, env, worker_cmd):
-        args = SCRIPT + TINY + ["--methods", "cbirrt-guiding-pose", "--trials", "6", "--scheduler", addr,
+        args = SCRIPT + tiny + ["--methods", "cbirrt-guiding-pose", "--trials", "6", "--scheduler", addr,
                                 "--out", str(tmp_path)]
         bench = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         t0 = time.time()

@@ -4,7 +4,7 @@ import pytest
 
 from mocap_io.transforms import translation
 from tasks import TASK_NAMES, build_scene, get_task
-from tasks.demo import generator_clearance_m, passage_exit
+from tasks.generators import generator_clearance_m, passage_exit
 from pipeline.benchmarks.passages import PASSAGE_CHECKS, perturbation_collision_rate
 
 

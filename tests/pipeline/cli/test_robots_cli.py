@@ -10,7 +10,6 @@ from tasks import resolve_task
 from tests.pipeline.cli.test_scripts import call
 
 ROOT = Path(__file__).resolve().parents[3]
-LEARNED = ROOT / "results" / "learned"
 
 
 def test_every_builtin_task_places_the_panda_and_learns_once():
@@ -23,8 +22,8 @@ def test_every_builtin_task_places_the_panda_and_learns_once():
         assert p.T_world_base[2, 3] > 0.01 and p.camera is not t.camera  # on a pedestal, filmed from its side
 
 
-def test_the_panda_plans_remove_nut_with_the_learned_constraints(tmp_path, capsys):
-    code, out, err = call(plan.main, "remove_nut", "--robot", "panda", "--learned", LEARNED / "remove_nut",
+def test_the_panda_plans_remove_nut_with_the_learned_constraints(tmp_path, capsys, learned_dir):
+    code, out, err = call(plan.main, "remove_nut", "--robot", "panda", "--learned", learned_dir("remove_nut") / "remove_nut",
                           "--timeout-s", "60", "--out", tmp_path, capsys=capsys)
     assert code == 0, err
     assert "success" in out and (tmp_path / "path.npz").exists()
@@ -42,14 +41,14 @@ def test_unknown_robot_and_unplaced_robot_are_bad_input(tmp_path, capsys):
     assert not (tmp_path / "b").exists()
 
 
-def test_a_base_out_of_reach_exits_1_with_the_distance(tmp_path, capsys):
+def test_a_base_out_of_reach_exits_1_with_the_distance(tmp_path, capsys, learned_dir):
     shutil.copytree(ROOT / "tasks" / "models", tmp_path / "models")
     shutil.copytree(ROOT / "tasks" / "remove_nut", tmp_path / "remove_nut")
     f = tmp_path / "remove_nut" / "task.toml"
     text = f.read_text()
     text = re.sub(r"(\[robots\.panda\]\nbase = \{ xyz_m = \[)[-0-9.]+", r"\g<1>2.5", text)
     f.write_text(text)
-    code, _, err = call(plan.main, f, "--robot", "panda", "--learned", LEARNED / "remove_nut", "--out", tmp_path / "p",
+    code, _, err = call(plan.main, f, "--robot", "panda", "--learned", learned_dir("remove_nut") / "remove_nut", "--out", tmp_path / "p",
                         capsys=capsys)
     assert code == 1
     assert re.search(r"start pose: [0-9.]+ cm and [0-9.]+ deg outside the reach of the panda arm", err), err

@@ -126,7 +126,7 @@ def test_run_task_succeeds_end_to_end(tmp_path, capsys):
     for name, f in rep["artefacts"].items():
         assert Path(f).exists(), name
     assert {"learned", "path", "trajectory", "report", "page", "recording"} <= set(rep["artefacts"])
-    from tests.pipeline.test_recording import entities
+    from tests.pipeline.outputs.test_recording import entities
 
     assert {"/plan/path", "/execution/object", "/world/reference"} <= entities(out / "run.rrd")
     assert "[5/5] execute: success" in stdout
@@ -174,10 +174,10 @@ def test_a_world_off_its_model_jams_and_stops_cleanly(tmp_path, capsys):
     assert code == 2 and "--world-error-mm takes three numbers" in err
 
 
-def test_plan_writes_the_path_and_its_report(tmp_path, capsys):
+def test_plan_writes_the_path_and_its_report(tmp_path, capsys, learned_dir):
     from pipeline.cli import plan
 
-    code, out, err = call(plan.main, "remove_nut", "--learned", ROOT / "results" / "learned" / "remove_nut",
+    code, out, err = call(plan.main, "remove_nut", "--learned", learned_dir("remove_nut") / "remove_nut",
                           "--out", tmp_path, capsys=capsys)
     assert code == 0, err
     rep = json.loads((tmp_path / "plan.json").read_text())

@@ -6,19 +6,18 @@ import pytest
 
 
 @pytest.fixture(scope="module")
-def nut_problem():
+def nut_problem(learned_dir):
     import pybullet as pb
 
-    from pipeline.learning import load_learned
+    from pipeline.learning.learn import load_learned
     from pipeline.plan_stage import problem_for_task
-    from pathlib import Path
     from tasks import build_scene, get_task
 
     task = get_task("insert_nut")
-    learned = Path(__file__).resolve().parents[3] / "results/learned/insert_nut/learned.json"
+    learned = learned_dir("insert_nut") / "insert_nut" / "learned.json"
     client = pb.connect(pb.DIRECT)
     scene = build_scene(task, client, with_robot=True)
-    yield problem_for_task(task, scene, load_learned(learned) if learned.exists() else None, np.random.default_rng(0))
+    yield problem_for_task(task, scene, load_learned(learned), np.random.default_rng(0))
     pb.disconnect(client)
 
 
@@ -34,7 +33,7 @@ def test_accepted_edges_in_the_passage_do_not_tunnel(nut_problem):
     for sigma in [0.0003, 0.001, 0.003] * 10:
         q1 = q0 + rng.normal(0, sigma, q0.shape)
         free = ec.free(q0, q1)
-        M = ec.motion_rate(q0, q1)
+        M = ec.motion_rates(q0, q1)[1]
         n = max(2, int(np.ceil(M / (ec.res / 10))))
         dense = any(prob.checker.in_collision(q0 + (q1 - q0) * k / n) for k in range(1, n + 1))
         if free:

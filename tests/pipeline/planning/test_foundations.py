@@ -3,7 +3,7 @@ import numpy as np
 
 from mocap_io.transforms import make_pose
 from pipeline.planning import CBiRRTConfig, PlanningProblem, edge_steps, object_pose, project, validate_path
-from pipeline.tsr import TSR
+from pipeline.core.tsr import TSR
 
 
 class PlanarArm:
@@ -132,10 +132,10 @@ def test_validate_path_checks_constraints_limits_and_ends():
 
 def test_problem_for_a_real_task(client):
     """The PR2 problem: start configuration at the task's start pose, goals, constraints in the world."""
-    from pipeline.demonstration import AlignConfig, load_demonstration
-    from pipeline.learning import LearnConfig, learn
+    from pipeline.learning.demonstration import AlignConfig, load_demonstration
+    from pipeline.learning.learn import LearnConfig, learn
     from pipeline.plan_stage import problem_for_task
-    from pipeline.pose_constraint import RVDConfig
+    from pipeline.learning.pose_constraint import RVDConfig
     from dataclasses import replace
     from tasks import build_scene, get_task
 

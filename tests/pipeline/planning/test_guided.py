@@ -5,10 +5,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from pipeline.planning import (CBiRRTConfig, EdgeChecker, PlanningProblem, chain_stages, guided_cbirrt, object_pose,
+from pipeline.planning import (CBiRRTConfig, EdgeChecker, PlanningProblem, chain_legs, guided_cbirrt, object_pose,
                                path_length, plan, project, shortcut, validate_path)
 from pipeline.planning.problem import joint_delta, unwrap_path
-from pipeline.tsr import TSR, TSRSet
+from pipeline.core.tsr import TSR, TSRSet
 from .test_foundations import PlanarArm, SlotWall, ik_to, problem
 
 FREE_ROT = [[-np.inf, np.inf]] * 3
@@ -18,28 +18,28 @@ def box(x, y):
     return TSR(np.eye(4), np.eye(4), np.array([x, y, [-1, 1]] + FREE_ROT))
 
 
-def test_chain_stages_follow_the_segments():
+def test_chain_legs_follow_the_segments():
     pose = (box([-9, 9], [-9, 9]),)
     A, B, C = box([0, 1], [0, 1]), box([1, 2], [0, 1]), box([2, 3], [0, 1])
     # bounded -> bounded -> free: cross A into B under their union, leave B clear of the scene, then free space
-    st = chain_stages([A, B, None], pose)
+    st = chain_legs([A, B, None], pose)
     assert [s.segment for s in st] == [0, 1, 2]
     assert isinstance(st[0].cons[-1], TSRSet) and st[0].target is B and st[0].prefer is A
     assert st[1].target is B and st[1].exit_clearance and st[1].cons == pose + (B,)
     assert st[2].target is None and st[2].cons == pose and st[2].region is None
     # free -> bounded -> bounded: enter A from free space clear of the scene, turned like the goal
-    st = chain_stages([None, A, C], pose)
+    st = chain_legs([None, A, C], pose)
     assert st[0].cons == pose and st[0].target is A and st[0].exit_clearance and st[0].toward_goal
     assert st[-1].cons == pose + (C,) and st[-1].target is None
     # the hand-over to a free segment may leave the box by a margin (translation only)
-    st = chain_stages([A, B, None], pose, exit_margin_m=0.006)
+    st = chain_legs([A, B, None], pose, exit_margin_m=0.006)
     Bx = st[1].target
     assert st[1].cons == pose + (Bx,) and st[1].region is Bx
     assert np.allclose(Bx.Bw[:3], B.Bw[:3] + [[-0.006, 0.006]]) and np.array_equal(Bx.Bw[3:], B.Bw[3:])
     assert st[0].target is B  # bounded -> bounded crossings are unchanged
     # consecutive free segments need one stage; no guiding at all is one free stage
-    assert len(chain_stages([None, None], pose)) == 1
-    assert chain_stages([], pose)[0].cons == pose
+    assert len(chain_legs([None, None], pose)) == 1
+    assert chain_legs([], pose)[0].cons == pose
 
 
 def test_shortcut_keeps_the_constraint_and_shortens():
@@ -71,7 +71,7 @@ def test_a_shortcut_checked_after_its_extension_is_the_one_checked_on_the_way(ta
     wall and beside it, in joint and task space, the same detour (or none) as the extension that checks
     each edge as it goes."""
     from mocap_io.transforms import make_pose
-    from pipeline.planning.guided import _extend_to, _shortcut_detour
+    from pipeline.planning.shortcut import _extend_to, _shortcut_detour
     from pipeline.planning.projection import project
 
     prob = problem(np.zeros(3), np.zeros(3))
@@ -103,7 +103,7 @@ def test_edge_checker_bounds_the_speed_of_every_point():
     for _ in range(40):
         q0 = rng.uniform(-1.5, 1.5, 3)
         q1 = q0 + rng.uniform(-0.3, 0.3, 3)
-        M = ec.motion_rate(q0, q1)
+        M = ec.motion_rates(q0, q1)[1]
         s = np.linspace(0, 1, 401)
         # the tool and a point 0.1 m beyond it on the last link (the gripper's reach in LINK_REACH_M)
         P = []
