@@ -305,17 +305,20 @@ def quat_mul_scalar(a, b) -> tuple:
             aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
 
 
-def quat_premultiply(a_xyzw: np.ndarray, q_xyzw: np.ndarray) -> np.ndarray:
+def quat_premultiply(a_xyzw: np.ndarray, q_xyzw: np.ndarray, matmul: bool = False) -> np.ndarray:
     """The Hamilton product ``a * q`` of one quaternion ``a`` (4,) with each of ``q`` (N, 4), xyzw, with
-    w >= 0: the rotation ``R(a) @ R(q)``. The left multiplication by ``a`` is linear in ``q``: each
-    output column is a sum of input columns, written out (a BLAS product of these shapes stalls when
-    another thread is busy, and scipy's ``Rotation.__mul__`` costs 15x more on 10^5 quaternions)."""
+    w >= 0: the rotation ``R(a) @ R(q)``. The left multiplication by ``a`` is linear in ``q``: by default
+    each output column is a sum of input columns, written out (a BLAS product of these shapes stalls when
+    another thread is busy, and scipy's ``Rotation.__mul__`` costs 15x more on 10^5 quaternions).
+    ``matmul=True`` takes one BLAS product instead, for the small batches of a process with one thread (the
+    exploration's samples); the two agree to the last bit or two, not bit for bit."""
     x, y, z, w = (float(v) for v in a_xyzw)
     L = np.array([[w, -z, y, x],  # rows: x, y, z, w of the product; columns: x, y, z, w of q
                   [z, w, -x, y],
                   [-y, x, w, z],
                   [-x, -y, -z, w]])
-    out = linear_columns(np.asarray(q_xyzw, dtype=float), L)
+    q = np.asarray(q_xyzw, dtype=float)
+    out = q @ L.T if matmul else linear_columns(q, L)
     np.negative(out, out=out, where=out[:, 3:] < 0)
     return out
 

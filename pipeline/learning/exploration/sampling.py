@@ -135,7 +135,7 @@ def draw_samples(chk: QueryChecker, T_world_ref, T_demo, pose_tsr: TSR, cfg: Exp
         dP = rng.uniform(-sc.half_m, sc.half_m, (n_ok, 3))
         P = T_demo[:3, 3] + dP
         ps = (p_w_demo + dP @ T_world_ref[:3, :3].T).tolist()
-        qs = quat_premultiply(q_w_demo, dq).tolist()
+        qs = quat_premultiply(q_w_demo, dq, matmul=True).tolist()
         used = []
         for k, p, q in zip(range(n_ok), ps, qs):
             if reachable is not None and not reachable(make_pose(R[k], P[k])):

@@ -269,11 +269,14 @@ def test_a_stuck_chain_starts_over_with_twice_the_budget(monkeypatch):
     import pipeline.planning.guided as G
     from pipeline.planning.cbirrt import PlanResult
 
+    import types
+
     calls = []
+    clock = types.SimpleNamespace(perf_counter=lambda: 1000.0)  # a clock that stands still: exact budgets
+    monkeypatch.setattr(G, "time", clock)
 
     def fake_attempt(problem, rng, cfg, stages, pose, edges, base, stats, t0, deadline):
-        import time
-        calls.append(deadline - time.perf_counter())
+        calls.append(deadline - clock.perf_counter())
         if len(calls) < 3:
             return PlanResult("failure", None, 0.0, {}, "no path from segment 1 into the goal"), True
         return PlanResult("success", np.zeros((2, 3)), 0.0, {}), False
@@ -284,8 +287,7 @@ def test_a_stuck_chain_starts_over_with_twice_the_budget(monkeypatch):
     prob = PlanningProblem(**{**prob.__dict__, "guiding": (band, band)})
     res = G.guided_cbirrt(prob, np.random.default_rng(0), CBiRRTConfig(timeout_s=100.0, restart_after_s=2.0))
     assert res.status == "success" and res.stats["attempts"] == 3
-    assert calls[0] == pytest.approx(2.0, abs=0.2) and calls[1] == pytest.approx(4.0, abs=0.2)
-    assert calls[2] == pytest.approx(8.0, abs=0.2)
+    assert calls == [2.0, 4.0, 8.0]
     # a failure that a new attempt cannot mend is returned at once
     calls.clear()
     monkeypatch.setattr(G, "_chain_attempt", lambda *a: (fake_attempt(*a)[0], False))
@@ -295,4 +297,4 @@ def test_a_stuck_chain_starts_over_with_twice_the_budget(monkeypatch):
     calls.clear()
     monkeypatch.setattr(G, "_chain_attempt", fake_attempt)
     G.guided_cbirrt(prob, np.random.default_rng(0), CBiRRTConfig(timeout_s=100.0, restart_after_s=2.0), use_guiding=False)
-    assert calls[0] == pytest.approx(100.0, abs=0.5)
+    assert calls == [100.0]
