@@ -1,17 +1,31 @@
 """A text export's bytes as the readers see them: the file read once, its lines, the byte ranges of its
-rows, and the header rows decoded as text (UTF-8 with or without a byte-order mark)."""
+rows, and the header rows decoded as text.
+
+Two rules hold for every reader, so that no format handles them on its own:
+
+- a UTF-8 byte-order mark (as Excel's "CSV UTF-8" writes it) is not part of the file's first cell: a
+  file that starts with one is read as the bytes after it;
+- a line ends at ``\n``, at ``\r\n`` and at a lone ``\r`` (as pandas' C engine, the numeric reader, ends
+  it), whatever mix of them a file has, line by line."""
 from __future__ import annotations
 
 import csv
+import re
 from pathlib import Path
-
 
 from mocap_io.errors import MocapFormatError
 
-__all__ = ["Source"]
+__all__ = ["Source", "BOM", "line_start_count"]
 
 _NL, _CR = ord("\n"), ord("\r")
+BOM = b"\xef\xbb\xbf"
+#: a line end: CRLF, LF or a lone CR
+_LINE_END = re.compile(rb"\r\n|\n|\r")
 
+
+def line_start_count(data: bytes, end: int) -> int:
+    """How many lines start in ``data[:end]``, the first one included (the 1-based row of ``end``)."""
+    return 1 + sum(1 for m in _LINE_END.finditer(data, 0, end) if m.end() <= end)
 
 
 class Source:
@@ -35,6 +49,11 @@ class Source:
             raise MocapFormatError(path, f"cannot read file: {e.strerror or e}") from None
         if b"\x00" in head:
             raise MocapFormatError(path, "binary file, not a text mocap export")
+        if head.startswith(BOM):  # read as the text after the mark (offsets count from there)
+            try:
+                return cls.of_bytes(path, path.read_bytes()[len(BOM):])
+            except OSError as e:
+                raise MocapFormatError(path, f"cannot read file: {e.strerror or e}") from None
         return cls(path, size=size)
 
     @classmethod
@@ -95,26 +114,28 @@ class Source:
 
     def decode(self, data: bytes) -> str:
         try:
-            return data.decode("utf-8-sig")
+            return data.decode("utf-8")
         except UnicodeDecodeError:
             return data.decode("latin-1")
 
     def head_lines(self, max_lines: int, start: int = 0) -> list[tuple[int, str]]:
         """The first ``max_lines`` lines from byte ``start`` as ``(byte offset of the line, text without
-        its newline)``."""
+        its line end)``; a line ends at LF, CRLF or a lone CR."""
         out: list[tuple[int, str]] = []
-        pos, buf, base = start, b"", start
-        while len(out) < max_lines and pos < self.size:
-            nl = buf.find(b"\n", pos - base)
-            if nl < 0:
+        buf, base, pos = b"", start, 0  # buf holds the bytes from base; pos indexes into it
+        while len(out) < max_lines and base + pos < self.size:
+            m = _LINE_END.search(buf, pos)
+            at_end = base + len(buf) >= self.size
+            # a match that ends the buffer might be the CR of a CRLF split across two reads
+            if (m is None or (m.end() == len(buf) and buf.endswith(b"\r"))) and not at_end:
                 more = self.read(base + len(buf), max(65536, len(buf)))
                 if more:
                     buf += more
                     continue
-                nl = len(buf) - 1
-            end = base + nl + 1
-            out.append((pos, self.decode(buf[pos - base:nl + 1]).rstrip("\r\n")))
-            pos = end
+            stop = m.end() if m is not None else len(buf)
+            text = buf[pos:m.start()] if m is not None else buf[pos:]
+            out.append((base + pos, self.decode(text)))
+            pos = stop
         return out
 
     def csv_rows(self, max_lines: int, sep: str = ",", start: int = 0) -> list[tuple[int, list[str]]]:

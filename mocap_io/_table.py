@@ -131,15 +131,30 @@ def _frame(source: Source, start: int, nrows: int | None, sep: str, width: int, 
         return pd.read_csv(fh, **_options(sep, width, cols, dtype, nrows))
 
 
-def _text_columns(df: pd.DataFrame, cols: list[int], keep: np.ndarray) -> list[np.ndarray]:
-    return [df[c].fillna("").astype(str).str.strip().to_numpy(dtype=object)[keep] for c in cols]
+def _kept_frame(source: Source, start: int, end: int, starts: np.ndarray, keep: np.ndarray, sep: str, width: int,
+                cols: list[int], dtype) -> pd.DataFrame:
+    """The kept (non-blank) lines of ``start:end`` as a frame, one row each, in order. Blank lines are left
+    out before pandas sees them: a line of separators alone may be as wide as it likes (100,000 cells)
+    without setting the width of the others."""
+    if keep.all():
+        return _frame(source, start, len(starts), sep, width, cols, dtype)
+    data = source.read(start, end - start)
+    stops = np.append(starts[1:], len(data))
+    kept = b"".join(data[a:b] if data[b - 1:b] in (b"\n", b"\r") else data[a:b] + b"\n"
+                    for a, b in zip(starts[keep].tolist(), stops[keep].tolist()))
+    return pd.read_csv(io.BytesIO(kept), **_options(sep, width, cols, dtype, int(keep.sum())))
 
 
-def _slow_numeric(source: Source, start: int, sep: str, width: int, cols: list[int], keep: np.ndarray,
-                  rows: np.ndarray, labels: list[str]) -> np.ndarray:
+def _text_columns(df: pd.DataFrame, cols: list[int]) -> list[np.ndarray]:
+    return [df[c].fillna("").astype(str).str.strip().to_numpy(dtype=object) for c in cols]
+
+
+def _slow_numeric(source: Source, start: int, end: int, sep: str, width: int, cols: list[int], starts: np.ndarray,
+                  keep: np.ndarray, rows: np.ndarray, labels: list[str]) -> np.ndarray:
     """The slow pass: every cell as text; blank (also white-space-only) cells are NaN, anything else that
     is not a number raises, naming its row and column."""
-    texts = _text_columns(_frame(source, start, len(keep), sep, width, cols, str), cols, keep)
+    rows = rows[keep]
+    texts = _text_columns(_kept_frame(source, start, end, starts, keep, sep, width, cols, str), cols)
     out = np.empty((int(keep.sum()), len(cols)))
     for k, (c, text) in enumerate(zip(cols, texts)):  # one vectorised conversion per column
         s = pd.Series(text, dtype=object)
@@ -298,18 +313,18 @@ def read_numeric(source: Source, start: int, first_row: int, cols: list[int], la
         raise MocapFormatError(source.path, f"row has {int(cells[i])} cells, at most {max_cells} expected",
                                row=int(rows[i]))
     kept = rows[keep]
-    width = int(cells.max()) if len(cells) else 1
+    width = int(cells[keep].max()) if keep.any() else 1  # blank lines do not set the width
     values = np.empty((len(kept), len(cols)))
     if cols and len(kept):
         if isinstance(parsed, np.ndarray) and len(parsed) == len(starts):
             values = parsed if keep.all() else parsed[keep]
         else:  # a bad cell, or a line layout the first pass did not follow: the slow pass names the cell
-            values = _slow_numeric(source, start, sep, width, cols, keep, rows, labels)
+            values = _slow_numeric(source, start, end, sep, width, cols, starts, keep, rows, labels)
     _check_range(source, values, kept, cols, labels)
     text = {}
     if text_cols and len(kept):
-        df = _frame(source, start, len(starts), sep, width, list(text_cols), str)
-        text = dict(zip(text_cols, _text_columns(df, list(text_cols), keep)))
+        df = _kept_frame(source, start, end, starts, keep, sep, width, list(text_cols), str)
+        text = dict(zip(text_cols, _text_columns(df, list(text_cols))))
     elif text_cols:
         text = {c: np.empty(0, dtype=object) for c in text_cols}
     return NumericBlock(values, kept, text)

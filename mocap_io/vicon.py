@@ -11,6 +11,7 @@ import numpy as np
 
 from mocap_io._common import (UNIT_SCALE, check_args, drop_repeats, frame_jumps, frame_numbers, make_track, markers_to_world,
                       no_rows, rate_hz, unique_names, unit_from_label)
+from mocap_io._source import line_start_count
 from mocap_io._table import Source, read_numeric
 from mocap_io.errors import MocapFormatError
 from mocap_io.take import Take, TakeMetadata
@@ -21,7 +22,9 @@ __all__ = ["read_vicon", "VICON_SECTIONS"]
 log = logging.getLogger(__name__)
 
 VICON_SECTIONS = ("Trajectories", "Segments", "Devices", "Joints", "Model Outputs", "Global Angle")
-_SECTION_LINE = re.compile(rb"^(" + b"|".join(s.encode() for s in VICON_SECTIONS) + rb")[ ,\t\r]*$", re.M)
+#: a section line: the section's name alone on a line (a line starts after LF, CRLF or a lone CR)
+_SECTION_LINE = re.compile(rb"(?:\A|(?<=\n)|(?<=\r)(?!\n))(" + b"|".join(s.encode() for s in VICON_SECTIONS)
+                           + rb")[ ,\t]*(?=\r|\n|\Z)")
 _ANGLE_UNITS = {"deg": "deg", "degrees": "deg", "\u00b0": "deg", "rad": "rad", "radians": "rad"}
 
 
@@ -31,7 +34,7 @@ def _sections(src: Source) -> list[tuple[str, int, int, int]]:
     out = []
     for k, (name, off) in enumerate(found):
         end = found[k + 1][1] if k + 1 < len(found) else len(src.raw)
-        out.append((name, src.raw.count(b"\n", 0, off) + 1, off, end))
+        out.append((name, line_start_count(src.raw, off), off, end))
     return out
 
 
