@@ -7,6 +7,7 @@ import os
 import sys
 
 from mocap_io import FORMATS, MocapFormatError, read, write_canonical
+from mocap_io.bags import is_bag
 
 __all__ = ["main"]
 
@@ -15,6 +16,8 @@ EPILOG = """examples:
   python -m mocap_io convert take.csv --out poses.csv
   python -m mocap_io convert nexus.csv --out poses.csv --format vicon --units mm
   python -m mocap_io convert take.csv --out nut.csv --body lug_nut
+  python -m mocap_io info run.mcap                      # a ROS bag: its topics, rates and bodies
+  python -m mocap_io convert run.bag --out poses.csv --topic /tf --frame world
 
 The canonical CSV has the header time,body,x,y,z,qx,qy,qz,qw: metres, a Z-up right-handed world,
 scalar-last quaternions, one row per body per exported frame, empty pose cells where occluded.
@@ -27,13 +30,18 @@ def _parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="cmd", required=True, metavar="{convert,info}")
 
     def common(p):
-        p.add_argument("input", metavar="INPUT", help="the mocap export (Motive, Vicon Nexus, Qualisys, ROS1, ROS2, TUM)")
+        p.add_argument("input", metavar="INPUT", help="the mocap export (Motive, Vicon Nexus, Qualisys, ROS1, ROS2, TUM "
+                       "CSV; a ROS bag: .bag, .db3, .mcap or a bag folder)")
         p.add_argument("--format", default="auto", choices=("auto",) + FORMATS,
                        help="the export format (default: detected from the content)")
         p.add_argument("--up", choices=("y", "z"), default=None,
                        help="the up axis of the source world (default: y for Motive, z for the others); converted to Z-up")
         p.add_argument("--units", choices=("m", "cm", "mm", "auto"), default=None,
                        help="length unit of the file, needed when it does not say (auto: guess from magnitudes)")
+        p.add_argument("--topic", action="append", default=None, metavar="TOPIC",
+                       help="a ROS bag: read only this topic (repeatable; /tf includes /tf_static)")
+        p.add_argument("--frame", default=None, help="a ROS bag: the fixed frame /tf chains resolve to "
+                       "(default: the root of the tree)")
 
     c = sub.add_parser("convert", help="write the canonical pose CSV", description="Write the canonical pose CSV.")
     common(c)
@@ -81,7 +89,10 @@ def main(argv=None) -> int:
     lib.addHandler(logging.NullHandler())
     lib.propagate = False
     try:
-        take = read(a.input, format=a.format, up=a.up, units=a.units, markers=a.cmd == "info")
+        bag = {k: v for k, v in (("topics", a.topic), ("frame", a.frame)) if v is not None}
+        if bag and not is_bag(a.input):
+            raise MocapFormatError(a.input, f"--{'topic' if a.topic else 'frame'} applies to ROS bags only")
+        take = read(a.input, format=a.format, up=a.up, units=a.units, markers=a.cmd == "info", **bag)
         if a.cmd == "info":
             _warn(take)
             _info(take)

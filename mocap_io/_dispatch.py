@@ -4,6 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from mocap_io._table import Source
+from mocap_io.bags import bag_kind, read_bag
 from mocap_io.errors import MocapFormatError
 from mocap_io.motive import read_motive
 from mocap_io.qualisys import read_qualisys
@@ -14,12 +15,14 @@ from mocap_io.vicon import VICON_SECTIONS, read_vicon
 
 __all__ = ["read", "detect_format", "FORMATS"]
 
-FORMATS = ("motive", "vicon", "qualisys", "ros1", "ros2", "tum")
-_DEFAULT_UP = {"motive": "y", "vicon": "z", "qualisys": "z", "ros1": "z", "ros2": "z", "tum": "z"}
+FORMATS = ("motive", "vicon", "qualisys", "ros1", "ros2", "tum", "rosbag")
+_DEFAULT_UP = {"motive": "y", "vicon": "z", "qualisys": "z", "ros1": "z", "ros2": "z", "tum": "z", "rosbag": "z"}
 
 
 def detect_format(path) -> str:
-    """The export format, from the file's first lines (not its name)."""
+    """The export format, from the file's first bytes and lines (not its name)."""
+    if bag_kind(path) is not None:
+        return "rosbag"
     src = Source.open(path)
     path = src.path
     lines = [line for _, line in src.head_lines(50) if line.strip()]
@@ -60,12 +63,15 @@ def read(path, format: str = "auto", up: str | None = None, units: str | None = 
     axis (default: the format's own: Motive Y-up, the others Z-up). ``units``: override or supply the length
     unit (``m``, ``cm``, ``mm``) where the format allows; formats with a fixed unit (ROS and TUM metres,
     Qualisys millimetres) refuse any other. ``markers=False`` skips the marker columns (Motive) and
-    sections (Vicon ``Trajectories``). Every malformed input raises :class:`MocapFormatError`."""
+    sections (Vicon ``Trajectories``). A ROS bag takes ``topics`` and ``frame`` (:func:`mocap_io.bags.read_bag`).
+    Every malformed input raises :class:`MocapFormatError`."""
     path = Path(path)
     if format != "auto" and format not in FORMATS:
         raise ValueError(f"format must be 'auto' or one of {', '.join(FORMATS)}; not {format!r}")
     fmt = detect_format(path) if format == "auto" else format
     up = up or _DEFAULT_UP[fmt]
+    if fmt == "rosbag":
+        return read_bag(path, up=up, units=units, **kwargs)
     if fmt == "motive":
         return read_motive(path, units=units, up=up, markers=markers, **kwargs)
     if fmt == "vicon":
