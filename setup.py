@@ -40,6 +40,8 @@ setup(
         "tqdm>=4.60",
         "pyyaml>=6",
         "tomlkit>=0.12",
+        "rosbags>=0.10",
+        "ezc3d>=1.5",
         "rerun-sdk>=0.46",
         "trimesh>=4.0",
         "rtree>=1.0",

@@ -13,7 +13,7 @@ _EXPORTS = {
     "read": "_dispatch", "detect_format": "_dispatch", "FORMATS": "_dispatch",
     "read_motive": "motive", "write_motive": "motive_writer", "read_vicon": "vicon", "read_qualisys": "qualisys",
     "read_ros1": "ros", "read_ros2": "ros", "read_tum": "tum", "write_canonical": "canonical",
-    "read_bag": "bags", "is_bag": "bags", "write_take_bag": "bag_writer",
+    "read_bag": "bags", "is_bag": "bags", "write_take_bag": "bag_writer", "read_c3d": "c3d", "write_c3d": "c3d",
     "Take": "take", "TakeMetadata": "take", "RigidBodyTrack": "take", "MocapFormatError": "errors",
 }
 

@@ -8,6 +8,7 @@ import sys
 
 from mocap_io import FORMATS, MocapFormatError, read, write_canonical
 from mocap_io.bags import is_bag
+from mocap_io.c3d import is_c3d
 
 __all__ = ["main"]
 
@@ -18,6 +19,7 @@ EPILOG = """examples:
   python -m mocap_io convert take.csv --out nut.csv --body lug_nut
   python -m mocap_io info run.mcap                      # a ROS bag: its topics, rates and bodies
   python -m mocap_io convert run.bag --out poses.csv --topic /tf --frame world
+  python -m mocap_io info trial.c3d --body peg=M1,M2,M3       # markers to a rigid body, with the fit residuals
 
 The canonical CSV has the header time,body,x,y,z,qx,qy,qz,qw: metres, a Z-up right-handed world,
 scalar-last quaternions, one row per body per exported frame, empty pose cells where occluded.
@@ -42,11 +44,15 @@ def _parser() -> argparse.ArgumentParser:
                        help="a ROS bag: read only this topic (repeatable; /tf includes /tf_static)")
         p.add_argument("--frame", default=None, help="a ROS bag: the fixed frame /tf chains resolve to "
                        "(default: the root of the tree)")
+        p.add_argument("--body", action="append", default=None, metavar="NAME[=M1,M2,M3,...]",
+                       help="convert: only this rigid body (repeatable); a C3D file: NAME=M1,M2,M3 makes body NAME "
+                       "of those markers (default: by label prefix, Body:Marker)")
+        p.add_argument("--residual-tol-mm", type=float, default=None,
+                       help="a C3D file: a frame whose marker fit leaves more than this RMS residual is a gap (default 5)")
 
     c = sub.add_parser("convert", help="write the canonical pose CSV", description="Write the canonical pose CSV.")
     common(c)
     c.add_argument("--out", required=True, metavar="OUTPUT.csv", help="output file (written atomically)")
-    c.add_argument("--body", action="append", metavar="NAME", help="only this rigid body (repeatable)")
     i = sub.add_parser("info", help="print format, bodies, rates, units, tracking", description="Describe a take.")
     common(i)
     return ap
@@ -78,6 +84,32 @@ def _info(take) -> None:
         print(f"note      {n}")
 
 
+def _extra(a) -> dict:
+    """The options of one kind of file (a bag's topics and frame, a C3D file's bodies and tolerance), refused
+    for any other; ``a.body`` keeps the bodies to convert."""
+    bag = {k: v for k, v in (("topics", a.topic), ("frame", a.frame)) if v is not None}
+    defs = [b for b in a.body or [] if "=" in b]
+    a.body = [b for b in a.body or [] if "=" not in b] or None
+    c3d = {}
+    if defs:
+        c3d["bodies"] = {}
+        for d in defs:
+            name, _, labels = d.partition("=")
+            markers = [m.strip() for m in labels.split(",") if m.strip()]
+            if not name.strip() or not markers:
+                raise MocapFormatError(a.input, f"--body {d!r}: give NAME=M1,M2,M3")
+            c3d["bodies"][name.strip()] = markers
+    if a.residual_tol_mm is not None:
+        if not a.residual_tol_mm > 0:
+            raise MocapFormatError(a.input, f"--residual-tol-mm {a.residual_tol_mm:g} must be positive")
+        c3d["residual_tol_m"] = a.residual_tol_mm / 1000.0
+    if bag and not is_bag(a.input):
+        raise MocapFormatError(a.input, f"--{'topic' if a.topic else 'frame'} applies to ROS bags only")
+    if c3d and not is_c3d(a.input):
+        raise MocapFormatError(a.input, f"--{'body NAME=...' if defs else 'residual-tol-mm'} applies to C3D files only")
+    return {**bag, **c3d}
+
+
 def _warn(take) -> None:
     for w in take.metadata.warnings:
         print(f"warning: {take.metadata.source_path}: {w}", file=sys.stderr)
@@ -89,10 +121,7 @@ def main(argv=None) -> int:
     lib.addHandler(logging.NullHandler())
     lib.propagate = False
     try:
-        bag = {k: v for k, v in (("topics", a.topic), ("frame", a.frame)) if v is not None}
-        if bag and not is_bag(a.input):
-            raise MocapFormatError(a.input, f"--{'topic' if a.topic else 'frame'} applies to ROS bags only")
-        take = read(a.input, format=a.format, up=a.up, units=a.units, markers=a.cmd == "info", **bag)
+        take = read(a.input, format=a.format, up=a.up, units=a.units, markers=a.cmd == "info", **_extra(a))
         if a.cmd == "info":
             _warn(take)
             _info(take)

@@ -5,6 +5,7 @@ from pathlib import Path
 
 from mocap_io._table import Source
 from mocap_io.bags import bag_kind, read_bag
+from mocap_io.c3d import is_c3d, read_c3d
 from mocap_io.errors import MocapFormatError
 from mocap_io.motive import read_motive
 from mocap_io.qualisys import read_qualisys
@@ -15,14 +16,17 @@ from mocap_io.vicon import VICON_SECTIONS, read_vicon
 
 __all__ = ["read", "detect_format", "FORMATS"]
 
-FORMATS = ("motive", "vicon", "qualisys", "ros1", "ros2", "tum", "rosbag")
-_DEFAULT_UP = {"motive": "y", "vicon": "z", "qualisys": "z", "ros1": "z", "ros2": "z", "tum": "z", "rosbag": "z"}
+FORMATS = ("motive", "vicon", "qualisys", "ros1", "ros2", "tum", "rosbag", "c3d")
+_DEFAULT_UP = {"motive": "y", "vicon": "z", "qualisys": "z", "ros1": "z", "ros2": "z", "tum": "z", "rosbag": "z",
+               "c3d": "z"}
 
 
 def detect_format(path) -> str:
     """The export format, from the file's first bytes and lines (not its name)."""
     if bag_kind(path) is not None:
         return "rosbag"
+    if is_c3d(path):
+        return "c3d"
     src = Source.open(path)
     path = src.path
     lines = [line for _, line in src.head_lines(50) if line.strip()]
@@ -72,6 +76,8 @@ def read(path, format: str = "auto", up: str | None = None, units: str | None = 
     up = up or _DEFAULT_UP[fmt]
     if fmt == "rosbag":
         return read_bag(path, up=up, units=units, **kwargs)
+    if fmt == "c3d":
+        return read_c3d(path, up=up, units=units, **kwargs)
     if fmt == "motive":
         return read_motive(path, units=units, up=up, markers=markers, **kwargs)
     if fmt == "vicon":
