@@ -60,6 +60,7 @@ setup(
             "lfd-learn = pipeline.cli.learn:main",
             "lfd-plan = pipeline.cli.plan:main",
             "lfd-export-tsr = pipeline.cli.export_tsr:main",
+            "lfd-export-trajectory = pipeline.cli.export_trajectory:main",
             "lfd-show = pipeline.cli.show_task:main",
             "lfd-new-task = pipeline.cli.new_task:main",
             "lfd-place-robot = pipeline.cli.place_robot:main",

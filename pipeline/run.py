@@ -26,6 +26,7 @@ from pipeline.plan_stage import plan_task
 from pipeline.planning import CBiRRTConfig, Method, PlanStatus, object_pose, uses_pose_constraint, validate_path
 from pipeline.outputs.plots import plot_ratio, plot_tsrs
 from pipeline.outputs.recording import write_recording
+from pipeline.outputs.ros2_export import export_ros2
 from pipeline.execution.retiming import RetimeConfig, Retimer, Trajectory, retime
 from pipeline.core.sources import git_commit
 
@@ -58,6 +59,7 @@ class RunConfig:
     moving_body: str | None = None
     reference_body: str | None = None
     record: bool = False  # write run.rrd, a 3D recording for the Rerun viewer
+    export_ros2: bool = False  # write trajectory.mcap and follow_joint_trajectory_goal.yaml (ROS 2)
     # the execution world's model error: the reference body moved by (dx, dy, dz) mm and turned by
     # (roll, pitch, yaw) deg in its own frame; planning keeps the nominal model
     world_error_mm: tuple = (0.0, 0.0, 0.0)
@@ -196,19 +198,22 @@ def _plan_and_retime(task, learned, cfg: RunConfig, out: Path, rep: RunReport, c
         L = tp.scene.robot.limits
         traj = retime(res.path, L.velocity, RetimeConfig(retimer=cfg.retimer), validate=corridor,
                       lower=L.lower, upper=L.upper, continuous=L.continuous, accel_limits=L.acceleration)
+        planned_traj_T = np.array([object_pose(prob, q) for q in traj.q[::10]])
+        spec = tp.scene.robot.spec
     finally:
         pb.disconnect(c)
-    _write_trajectory(out / "trajectory.csv", traj)
+    _write_trajectory(out / "trajectory.csv", traj, spec.arm_joints, spec.joint_units())
     rep.artefacts["trajectory"] = str(out / "trajectory.csv")
     rep.retiming = RetimingSummary(str(traj.retimer), round(traj.duration_s, 3), traj.limit_ratios, traj.attempts)
     clock.stop()
     say(f"[4/5] retime: {traj.retimer}, {traj.duration_s:.1f} s trajectory, max limit ratios "
         f"v {traj.limit_ratios['velocity']:.2f} a {traj.limit_ratios['acceleration']:.2f}")
-    return traj, planned_T
+    return traj, (planned_T, planned_traj_T)
 
 
-def _execute(task, learned, traj: Trajectory, planned_T, cfg: RunConfig, out: Path, rep: RunReport, clock: _Clock,
+def _execute(task, learned, traj: Trajectory, planned, cfg: RunConfig, out: Path, rep: RunReport, clock: _Clock,
              say, bar):
+    planned_T, planned_traj_T = planned
     ghost = np.einsum("ij,njk->nik", task.T_world_ref, learned.T_ref_obj)[:, :3, 3]
     ex = execute(task, traj, ExecConfig(video=cfg.video, T_refbody_error=cfg.refbody_error()), out, ghost_world=ghost,
                  progress=(lambda d, n: bar("execute", d, n)) if bar else None,
@@ -218,6 +223,9 @@ def _execute(task, learned, traj: Trajectory, planned_T, cfg: RunConfig, out: Pa
         rep.artefacts["video"] = str(ex.video)
     if ex.keyframes:
         rep.artefacts["keyframes"] = str(ex.keyframes)
+    rep.artefacts["motion"] = str(_write_motion(out / "motion.npz", traj, planned_traj_T, ex))
+    if cfg.export_ros2:
+        rep.artefacts.update({k: str(v) for k, v in export_ros2(out).items()})
     if cfg.record:
         rep.artefacts["recording"] = str(write_recording(out / "run.rrd", task, learned, planned_T,
                                                          (ex.object_times_s, ex.object_poses)))
@@ -253,9 +261,9 @@ def run_task(task_spec: str | Path | Task, out_dir: Path, cfg: RunConfig = RunCo
         learned = _learn(task, demo, demo_file, cfg, out, rep, clock, say, bar)
         task = with_demo_endpoints(task, learned.T_ref_obj, demo.T_tool_object)
         clock.start(RunStage.PLAN)
-        traj, planned_T = _plan_and_retime(task, learned, cfg, out, rep, clock, say)
+        traj, planned = _plan_and_retime(task, learned, cfg, out, rep, clock, say)
         clock.start(RunStage.EXECUTE)
-        _execute(task, learned, traj, planned_T, cfg, out, rep, clock, say, bar)
+        _execute(task, learned, traj, planned, cfg, out, rep, clock, say, bar)
         rep.success = True
     except StageError as e:
         rep.failed_stage, rep.reason = RunStage(e.stage), e.reason
@@ -283,10 +291,21 @@ def _write_page(rep: RunReport, learned, out: Path) -> None:
         log.warning("%s: report.html not written: %s: %s", out, type(e).__name__, e)
 
 
-def _write_trajectory(path: Path, traj: Trajectory) -> Path:
+def _write_trajectory(path: Path, traj: Trajectory, names, units) -> Path:
+    """``trajectory.csv``: time, then each joint's position, velocity and acceleration, columns named by the
+    robot's joint and unit (``r_shoulder_pan_joint_rad``, ``..._rad_s``, ``..._rad_s2``), at full precision
+    (every float as it round-trips)."""
     cols = {"time_s": traj.t}
-    for i in range(traj.q.shape[1]):
-        cols[f"q{i}_rad"] = traj.q[:, i]
-    for i in range(traj.q.shape[1]):
-        cols[f"qd{i}_rad_s"] = traj.qd[:, i]
-    return atomic_write_text(path, pd.DataFrame(cols).to_csv(index=False, float_format="%.6f"))
+    for suffix, X in (("", traj.q), ("_s", traj.qd), ("_s2", traj.qdd)):
+        for i, (n, u) in enumerate(zip(names, units)):
+            cols[f"{n}_{u}{suffix}"] = X[:, i]
+    return atomic_write_text(path, pd.DataFrame(cols).to_csv(index=False))
+
+
+def _write_motion(path: Path, traj: Trajectory, planned_T_traj: np.ndarray, ex) -> Path:
+    """``motion.npz``: the planned object poses along the trajectory (every 10 ms) and the executed motion
+    (the arm's joints at every control step, the object at the video's rate), for the ROS 2 export."""
+    return atomic_write_npz(path, planned_times_s=traj.t[::10], planned_T_world_object=planned_T_traj,
+                            joint_times_s=ex.joint_times_s, joint_positions=ex.joint_positions,
+                            joint_velocities=ex.joint_velocities, object_times_s=ex.object_times_s,
+                            T_world_object=ex.object_poses)

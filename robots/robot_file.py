@@ -106,6 +106,11 @@ class RobotSpec:
                 return float(lim.get("lower", "-inf")), float(lim.get("upper", "inf"))
         raise KeyError(joint)
 
+    def joint_units(self) -> tuple[str, ...]:
+        """Each arm joint's position unit: ``"m"`` for a prismatic joint, ``"rad"`` for the others."""
+        kinds = {j.get("name"): j.get("type") for j in ET.parse(self.urdf).getroot().findall("joint")}
+        return tuple("m" if kinds.get(n) == "prismatic" else "rad" for n in self.arm_joints)
+
     def kinematics(self, fixed: dict | None = None) -> ArmKinematics:
         """The arm's kinematics with the file's held joints, overridden by ``fixed`` (a task's values)."""
         values = dict(self.fixed)

@@ -48,6 +48,8 @@ def parser() -> argparse.ArgumentParser:
                     "planning keeps the nominal model, as with a calibration error")
     ap.add_argument("--world-error-deg", type=_triple("--world-error-deg"), default=(0.0, 0.0, 0.0), metavar="R,P,Y",
                     help="turn the reference body by these roll, pitch, yaw angles (deg) in the execution world")
+    ap.add_argument("--export-ros2", action="store_true", help="also write trajectory.mcap (a ROS 2 bag: the "
+                    "JointTrajectory, the executed JointState, the object's poses) and follow_joint_trajectory_goal.yaml")
     ap.add_argument("--record", action="store_true", help="also write run.rrd, a 3D recording of the run for the "
                     "Rerun viewer (rerun run.rrd)")
     return ap
@@ -124,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     out = a.out or Path("runs") / f"{task.name}{who}-{time.strftime('%Y%m%d-%H%M%S')}"
     cfg = RunConfig(seed=a.seed, method=a.method, retimer=a.retimer, video=not a.no_video,
                     planning_timeout_s=a.timeout_s, fresh=a.fresh, demo=None if a.demo is None else str(a.demo),
-                    moving_body=a.moving_body, reference_body=a.reference_body, record=a.record,
+                    moving_body=a.moving_body, reference_body=a.reference_body, record=a.record, export_ros2=a.export_ros2,
                     world_error_mm=a.world_error_mm, world_error_deg=a.world_error_deg)
     prog = _Progress()
     t0 = time.time()

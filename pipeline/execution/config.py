@@ -121,4 +121,7 @@ class ExecutionReport:
     video_codec: str | None = None  # "h264", or "mp4v" where the bundled ffmpeg has no libx264
     object_times_s: np.ndarray | None = None  # (n,): the executed motion, sampled at the video's rate
     object_poses: np.ndarray | None = None  # (n, 4, 4) T_world_object at those times
+    joint_times_s: np.ndarray | None = None  # (m,): every control step of the run
+    joint_positions: np.ndarray | None = None  # (m, dof) the arm's measured joint positions (rad) then
+    joint_velocities: np.ndarray | None = None  # (m, dof) and velocities (rad/s)
 

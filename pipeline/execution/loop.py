@@ -31,7 +31,7 @@ from pipeline.execution.config import ExecConfig, ExecutionReport, Phase
 from pipeline.execution.monitor import Monitor
 from pipeline.execution.recorder import ExecutionRecorder
 from pipeline.execution.retiming import Trajectory
-from pipeline.execution.rig import Rig, control_step, object_pose, release, setup_rig, tilt_deg
+from pipeline.execution.rig import Rig, control_step, joint_state, object_pose, release, setup_rig, tilt_deg
 from pipeline.execution.verdict import RunEnd, check_jam, held_off, metrics, pose_error, verdict
 
 __all__ = ["execute"]
@@ -127,12 +127,13 @@ def _watch_jam(task, s: _Loop, cfg: ExecConfig, rig: Rig, mon: Monitor, moving: 
 
 
 def _run(task, traj: Trajectory, cfg: ExecConfig, rig: Rig, rec: ExecutionRecorder | None, progress,
-         track: list):
+         track: list, joints: list):
     """The control loop: the trajectory, then ``settle_s`` holding at its end, then (tasks that let go)
     the release and ``release_settle_s`` standing by. The goal error is measured when the settling ends.
     The trajectory runs on its own clock ``tau``, which slows down while the object is pressed against the
     scene (``ExecConfig.contact_slowdown_n``), so that the compliance has time to give way.
-    ``track`` receives (time, T_world_object) at the video's frame rate. Returns the metrics."""
+    ``track`` receives (time, T_world_object) at the video's frame rate, ``joints`` (time, q, qd) at every
+    control step. Returns the metrics."""
     dt, n_est = 1.0 / cfg.physics_hz, _n_steps(task, traj, cfg)
     mon = Monitor(task, rig, max_tilt=tilt_deg(rig.T_obj0))
     hold = np.zeros(len(rig.scene.robot.arm_joints))
@@ -152,6 +153,7 @@ def _run(task, traj: Trajectory, cfg: ExecConfig, rig: Rig, rec: ExecutionRecord
         s.q_cmd = q_cmd
         control_step(rig, cfg, q_cmd, qd_cmd)
         mon.step(s.phase, q_cmd, moving)
+        joints.append((t, *joint_state(rig)))
         _watch_jam(task, s, cfg, rig, mon, moving, t)
         if k % every == 0:
             track.append((t, object_pose(rig)))
@@ -209,13 +211,16 @@ def execute(task, traj: Trajectory, cfg: ExecConfig = ExecConfig(), out_dir: Pat
         if cfg.video and out_dir is not None:
             rec = ExecutionRecorder(task, cfg, out_dir, ghost_world)
         track: list = []
-        m = _run(task, traj, cfg, rig, rec, progress, track)
+        joints: list = []
+        m = _run(task, traj, cfg, rig, rec, progress, track, joints)
         video, keys = (None, None) if rec is None else rec.finish(rig.scene, render_progress)
         n_frames = 0 if rec is None else rec.n_frames
         codec = None if rec is None else rec.codec
         fails = verdict(task, cfg, m)
         return ExecutionReport(not fails, "; ".join(fails), m, video, keys, n_frames, codec,
-                               np.array([t for t, _ in track]), np.array([T for _, T in track]))
+                               np.array([t for t, _ in track]), np.array([T for _, T in track]),
+                               np.array([j[0] for j in joints]), np.array([j[1] for j in joints]),
+                               np.array([j[2] for j in joints]))
     except pb.error as e:
         raise ExecutionError(f"{task.name}: PyBullet failed during execution: {e}") from e
     finally:

@@ -13,7 +13,7 @@ from pipeline.execution.config import ExecConfig
 from pipeline.execution.retiming import Trajectory
 from tasks import build_scene
 
-__all__ = ["Rig", "setup_rig", "object_pose", "tilt_deg", "release", "control_step"]
+__all__ = ["Rig", "setup_rig", "object_pose", "tilt_deg", "release", "control_step", "joint_state"]
 
 log = logging.getLogger(__name__)
 
@@ -141,3 +141,10 @@ def control_step(rig: Rig, cfg: ExecConfig, q_cmd, qd_cmd) -> None:
         for (j, f), ls in zip(rig.comp, states):
             pb.applyExternalForce(robot.body, j, [0.0, 0.0, f], ls[0], pb.WORLD_FRAME, physicsClientId=c)
     pb.stepSimulation(physicsClientId=c)
+
+
+def joint_state(rig: Rig) -> tuple[list, list]:
+    """The arm's measured joint positions (rad) and velocities (rad/s) now."""
+    robot = rig.scene.robot
+    states = pb.getJointStates(robot.body, robot.arm_joints, physicsClientId=robot.client)
+    return [s[0] for s in states], [s[1] for s in states]

@@ -114,7 +114,8 @@ def test_run_task_succeeds_end_to_end(tmp_path, capsys):
     """The main job's success path, without the video: every stage runs, report.json says so, and every
     artefact it names exists."""
     out = tmp_path / "run"
-    code, stdout, err = call(run_task.main, "retrieve_cup", "--out", out, "--no-video", "--record", capsys=capsys)
+    code, stdout, err = call(run_task.main, "retrieve_cup", "--out", out, "--no-video", "--record", "--export-ros2",
+                             capsys=capsys)
     assert code == 0, err
     rep = json.loads((out / "report.json").read_text())
     assert rep["success"] and rep["failed_stage"] is None and rep["reason"] == ""
@@ -125,7 +126,11 @@ def test_run_task_succeeds_end_to_end(tmp_path, capsys):
     assert rep["execution"]["success"] and m["goal_error_mm"] < 2.0 and m["max_tilt_deg"] <= m["tilt_limit_deg"]
     for name, f in rep["artefacts"].items():
         assert Path(f).exists(), name
-    assert {"learned", "path", "trajectory", "report", "page", "recording"} <= set(rep["artefacts"])
+    assert {"learned", "path", "trajectory", "report", "page", "recording", "motion", "ros2_bag",
+            "ros2_goal"} <= set(rep["artefacts"])
+    from tests.pipeline.outputs.test_ros2_export import check_export
+
+    check_export(out, "pr2")
     from tests.pipeline.outputs.test_recording import entities
 
     assert {"/plan/path", "/execution/object", "/world/reference"} <= entities(out / "run.rrd")
