@@ -41,7 +41,7 @@ setup(
         "pyyaml>=6",
         "tomlkit>=0.12",
         "rosbags>=0.10",
-        "ezc3d>=1.5",
+        "c3d>=0.5",
         "rerun-sdk>=0.46",
         "trimesh>=4.0",
         "rtree>=1.0",

@@ -1,4 +1,5 @@
-"""C3D files (biomechanics and many tracker setups): labelled markers, no rigid bodies, read with ``ezc3d``.
+"""C3D files (biomechanics and many tracker setups): labelled markers, no rigid bodies, read with the pure-Python
+``c3d`` package (a native reader crashed the whole process on some corrupt headers; this one raises).
 
 A body is a set of its markers: by label prefix (``Peg:M1``, ``Peg:M2``, ... make body ``Peg``) or given
 (``bodies={"peg": ["M1", "M2", "M3"]}``, ``--body peg=M1,M2,M3``). Its pose in each frame is the
@@ -12,12 +13,12 @@ to the markers seen in that frame.
 - A frame with fewer than 3 of the body's markers, or whose fit leaves an RMS residual above
   ``residual_tol_m`` (default 5 mm: a marker swapped or mislabelled), is a gap (occluded, never invented).
 - Lengths are in the file's ``POINT:UNITS``; a marker is missing where its residual is negative (the C3D
-  convention) or its coordinates are not finite.
+  convention) or its coordinates are not finite or all zero. Times run from 0 at the first frame.
 """
 from __future__ import annotations
 
 import logging
-import struct
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -25,7 +26,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from mocap_io._common import UNIT_SCALE, check_args, make_track, up_rotation
-from mocap_io.atomic import atomic_write_via
+from mocap_io.atomic import atomic_write_with
 from mocap_io.errors import MocapFormatError
 from mocap_io.take import Take, TakeMetadata
 
@@ -56,25 +57,42 @@ def bodies_by_prefix(labels: list[str]) -> dict[str, list[str]]:
     return out
 
 
-def _param(c, group: str, name: str, default=None):
+class _File:
+    """What the reader needs of a C3D file: labels, units, rate, first frame, the frame count the header
+    promises, and the markers (frames, markers, 3) in file units with their residuals."""
+
+    def __init__(self, path: Path):
+        import c3d  # noqa: PLC0415 (loaded only for a C3D file)
+
+        with warnings.catch_warnings(), open(path, "rb") as fh:
+            warnings.simplefilter("ignore")  # "no analog data": no matter here
+            r = c3d.Reader(fh)
+            self.labels = [str(x).strip() for x in r.point_labels]
+            units = r.get("POINT:UNITS")
+            self.units = units.string_value.strip().lower() if units is not None else ""
+            self.rate = float(r.point_rate)
+            self.first = int(r.first_frame)
+            self.promised = int(r.last_frame) - int(r.first_frame) + 1
+            rows = [np.array(pts[:, :4], dtype=float) for _, pts, _ in r.read_frames()]
+        n = len(self.labels)
+        if rows and rows[0].shape[0] != n:
+            raise ValueError(f"{rows[0].shape[0]} points per frame but {n} labels")
+        data = np.stack(rows) if rows else np.zeros((0, n, 4))
+        self.X, self.residual = data[:, :, :3], data[:, :, 3]
+
+
+def _load(path: Path) -> _File:
     try:
-        return c["parameters"][group][name]["value"]
-    except (KeyError, TypeError):
-        return default
+        return _File(path)
+    except MemoryError:
+        raise MocapFormatError(path, "cannot read the C3D file (its header asks for more memory than there is)") from None
+    except Exception as e:  # noqa: BLE001 - struct, ValueError, IndexError, ...: a file the reader cannot read
+        text = str(e).splitlines()[0][:160] if str(e) else type(e).__name__
+        raise MocapFormatError(path, f"cannot read the C3D file ({type(e).__name__}: {text})") from None
 
 
-def _load(path: Path):
-    import ezc3d  # noqa: PLC0415 (native library, loaded only for a C3D file)
-
-    try:
-        return ezc3d.c3d(str(path))
-    except Exception as e:  # noqa: BLE001 - ezc3d raises OSError, RuntimeError, ValueError on bad files
-        raise MocapFormatError(path, f"cannot read the C3D file ({str(e).splitlines()[0][:160] if str(e) else type(e).__name__})") from None
-
-
-def _units(path, c, units: str | None) -> str:
-    said = _param(c, "POINT", "UNITS", [])
-    said = _UNITS.get(str(said[0]).strip().lower()) if len(said) else None
+def _units(path, f: _File, units: str | None) -> str:
+    said = _UNITS.get(f.units)
     if said is None and units is None:
         raise MocapFormatError(path, "POINT:UNITS is missing or unknown: pass --units")
     if said is not None and units is not None and units != said:
@@ -82,42 +100,21 @@ def _units(path, c, units: str | None) -> str:
     return said or units
 
 
-def _header_frames(path) -> int | None:
-    """The number of frames the file's header promises (its first and last frame, 16-bit words in the
-    processor's byte order), or None where it cannot say (65535 frames or more are counted elsewhere)."""
-    with open(path, "rb") as fh:
-        head = fh.read(512)
-        fh.seek((head[0] - 1) * 512 + 3)
-        proc = fh.read(1)
-    if len(head) < 10 or not proc:
-        return None
-    order = ">" if proc[0] == 86 else "<"  # 84 Intel, 85 DEC, 86 MIPS
-    first, last = struct.unpack(order + "HH", head[6:10])
-    return None if last >= 65535 or last < first else int(last - first + 1)
-
-
-def _markers(path, c, scale: float) -> tuple[list[str], np.ndarray]:
-    """Labels and marker positions (frames, markers, 3) in metres, NaN where a marker is missing."""
-    labels = [str(x).strip() for x in _param(c, "POINT", "LABELS", [])]
-    pts = np.asarray(c["data"]["points"], dtype=float)
-    if pts.ndim != 3 or pts.shape[0] < 3:
+def _markers(path, f: _File, scale: float) -> np.ndarray:
+    """Marker positions (frames, markers, 3) in metres, NaN where a marker is missing."""
+    if len(f.X) < f.promised:  # the frames the header promises are not all in the file
+        raise MocapFormatError(path, f"truncated: the header promises {f.promised} frames, the file holds {len(f.X)}")
+    if not len(f.X) or not len(f.labels):
         raise MocapFormatError(path, "no marker data")
-    promised = _header_frames(path)
-    if promised is not None and promised > pts.shape[2]:  # ezc3d reads a truncated file as a shorter one
-        raise MocapFormatError(path, f"truncated: the header promises {promised} frames, the file holds {pts.shape[2]}")
-    labels = (labels + [f"marker{k + 1}" for k in range(len(labels), pts.shape[1])])[:pts.shape[1]]
-    X = np.transpose(pts[:3], (2, 1, 0)) * scale
-    res = np.asarray(c["data"]["meta_points"]["residuals"], dtype=float) if "meta_points" in c["data"] else None
-    missing = ~np.isfinite(X).all(axis=2) | np.all(X == 0.0, axis=2)
-    if res is not None and res.shape[-2:] == pts.shape[1:]:
-        missing |= res[0].T < 0
+    X = f.X * scale
+    missing = ~np.isfinite(X).all(axis=2) | np.all(X == 0.0, axis=2) | ~(f.residual >= 0)
     X[missing] = np.nan
-    dup = next((lb for k, lb in enumerate(labels) if lb in labels[:k]), None)
+    dup = next((lb for k, lb in enumerate(f.labels) if lb in f.labels[:k]), None)
     if dup is not None:
         raise MocapFormatError(path, f"marker label {dup!r} appears twice")
     if np.any(np.abs(X[~missing]) > 1e4):
         raise MocapFormatError(path, f"a marker lies {float(np.nanmax(np.abs(X))):.3g} m out: check POINT:UNITS")
-    return labels, X
+    return X
 
 
 def _template(path, name: str, M: np.ndarray) -> np.ndarray:
@@ -162,19 +159,18 @@ def read_c3d(path, bodies: Mapping[str, list[str]] | None = None, residual_tol_m
     path = Path(path)
     if not residual_tol_m > 0:
         raise ValueError(f"residual_tol_m must be positive, not {residual_tol_m}")
-    c = _load(path)
-    u = _units(path, c, units)
-    labels, X = _markers(path, c, UNIT_SCALE[u])
-    rate = float(np.ravel(_param(c, "POINT", "RATE", [c["header"]["points"]["frame_rate"]]))[0])
+    f = _load(path)
+    u = _units(path, f, units)
+    X = _markers(path, f, UNIT_SCALE[u])
+    labels, rate = f.labels, f.rate
     if not 0 < rate <= 1e6:
         raise MocapFormatError(path, f"POINT:RATE {rate:g} is out of range")
     groups = dict(bodies) if bodies else bodies_by_prefix(labels)
     if not groups:
         raise MocapFormatError(path, f"no body: no label has a 'Body:' prefix; name the markers of each body "
                                      f"(--body NAME=M1,M2,M3; labels: {', '.join(labels[:12])})")
-    first = int(c["header"]["points"]["first_frame"])
-    frames = first + np.arange(len(X))
-    times = frames / rate
+    frames = f.first + np.arange(len(X))
+    times = (frames - f.first) / rate
     out, notes, markers = {}, [], {}
     Ru = up_rotation(up)
     for name, want in groups.items():
@@ -194,25 +190,32 @@ def read_c3d(path, bodies: Mapping[str, list[str]] | None = None, residual_tol_m
     for k, lb in enumerate(labels):
         markers[lb] = X[:, k] @ Ru.T
     md = TakeMetadata(format="c3d", capture_rate_hz=rate, export_rate_hz=rate, units=u, units_source="POINT:UNITS",
-                      rotation_type="fitted to markers", up_axis=up, start_frame=first, source_path=str(path),
+                      rotation_type="fitted to markers", up_axis=up, start_frame=f.first, source_path=str(path),
                       notes=tuple(notes), time_source="frame / POINT:RATE")
     return Take(bodies=out, metadata=md, markers=markers)
 
 
 def write_c3d(markers: Mapping[str, np.ndarray], path, rate_hz: float, units: str = "mm") -> Path:
-    """Markers ``{label: (n, 3) positions in metres}`` (NaN where missing) as a C3D file, atomically."""
-    import ezc3d  # noqa: PLC0415
+    """Markers ``{label: (n, 3) positions in metres}`` (NaN where missing) as a C3D file (float32 points, a
+    negative residual where a marker is missing), atomically."""
+    import c3d  # noqa: PLC0415
 
     labels = list(markers)
     X = np.stack([np.asarray(markers[k], dtype=float) for k in labels], axis=1) / UNIT_SCALE[units]  # (n, k, 3)
-    c = ezc3d.c3d()
-    c["parameters"]["POINT"]["RATE"]["value"] = [float(rate_hz)]
-    c["parameters"]["POINT"]["LABELS"]["value"] = tuple(labels)
-    c["parameters"]["POINT"]["UNITS"]["value"] = [units]
-    pts = np.ones((4, len(labels), len(X)))
-    pts[:3] = np.transpose(X, (2, 1, 0))
-    res = np.where(np.isfinite(X).all(axis=2).T, 0.0, -1.0)[None]
-    pts[:3][:, ~np.isfinite(X).all(axis=2).T] = 0.0
-    c["data"]["points"] = pts
-    c["data"]["meta_points"]["residuals"] = res
-    return atomic_write_via(Path(path), lambda tmp: c.write(str(tmp)))
+    seen = np.isfinite(X).all(axis=2)
+    w = c3d.Writer(point_rate=float(rate_hz), point_units=f"{units:<4}")
+    w.set_point_labels(labels)
+    frames = []
+    for k in range(len(X)):
+        p = np.zeros((len(labels), 5), dtype=np.float32)
+        p[:, :3] = np.where(seen[k][:, None], X[k], 0.0)
+        p[:, 3] = np.where(seen[k], 0.0, -1.0)
+        frames.append((p, np.zeros((0, 0), dtype=np.float32)))
+    w.add_frames(frames)
+
+    def write(fh):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            w.write(fh)
+
+    return atomic_write_with(Path(path), write)
