@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mocap_io._table import MAX_ABS_VALUE
 from mocap_io.errors import MocapFormatError
 from mocap_io.ros_types import MOCAP_TYPES, ODOMETRY, POSE_STAMPED, RIGID_BODIES, TF_MESSAGE, TRANSFORM_STAMPED, typestore
 
@@ -169,4 +170,20 @@ def read_streams(path: Path, topics: Sequence[str] | None = None) -> tuple[list[
         text = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise MocapFormatError(path, f"{where}cannot read the bag ({type(e).__name__}: {text[:200]})") from None
     out = [_stream(*v) for v in streams.values()]
+    for s in out:
+        _in_range(path, s.topic, s.index, np.hstack([s.P, s.Q]))
+    for (parent, child), smp in tf.dynamic.items():
+        _in_range(path, "/tf", np.asarray(smp.index), np.asarray(smp.pq, dtype=float).reshape(-1, 7))
+    for edge, pq in tf.static.items():
+        _in_range(path, "/tf_static", np.zeros(1, dtype=np.int64), np.asarray(pq, dtype=float).reshape(1, 7))
     return out, (tf if seen_tf else None), info
+
+
+def _in_range(path, topic: str, index: np.ndarray, pq: np.ndarray) -> None:
+    """A pose value beyond :data:`~mocap_io._table.MAX_ABS_VALUE` (infinities included; NaN is an occlusion)
+    is an error naming the message."""
+    with np.errstate(invalid="ignore"):
+        bad = np.flatnonzero(np.any(np.abs(pq) > MAX_ABS_VALUE, axis=1))
+    if len(bad):
+        v = pq[bad[0]][np.abs(pq[bad[0]]) > MAX_ABS_VALUE][0]
+        raise MocapFormatError(path, f"topic {topic}, message {int(index[bad[0]])}: a pose value {v:g} is out of range")

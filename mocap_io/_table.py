@@ -121,7 +121,8 @@ def _options(sep: str, width: int, cols: list[int], dtype, nrows: int | None = N
     return dict(sep=sep, header=None, names=range(width), usecols=cols, dtype=dtype, nrows=nrows,
                 quoting=csv.QUOTE_NONE, skip_blank_lines=False, keep_default_na=False,
                 na_values=list(NA_CELLS) if dtype is not str else [], engine="c", encoding="latin-1",
-                index_col=False)
+                index_col=False, low_memory=False)  # one chunk: a wide row anywhere sets no chunk's width, no
+    # column gets one type in one chunk and another in the next (pandas' DtypeWarning)
 
 
 def _frame(source: Source, start: int, nrows: int | None, sep: str, width: int, cols: list[int],

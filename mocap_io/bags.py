@@ -87,6 +87,8 @@ def _on_grid(t, P, Q, frames):
         return t, P, Q, frames, 0
     at = np.concatenate([[0], np.cumsum(k)])  # each sample's frame on the grid
     n = int(at[-1]) + 1
+    if n > 4 * len(t) + 10_000:  # stamps hours apart are no lost frames: leave the stream as it is
+        return t, P, Q, frames, 0
     tg = np.interp(np.arange(n), at, t)  # the lost frames evenly between their neighbours
     Pg, Qg = np.full((n, 3), np.nan), np.full((n, 4), np.nan)
     Pg[at], Qg[at] = P, Q

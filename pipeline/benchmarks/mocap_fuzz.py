@@ -30,13 +30,16 @@ GARBAGE = ["", "nan", "abc", "1e999", "-", '"', ",,,", "\t", "Frame", "Rigid Bod
            "9" * 400, "-1", "2147483648", "1e305", " ", "0x10", "1_000"]
 HUGE_INTS = ["1e19", "9" * 40, "9" * 400, "", " ", "-1", "2147483648", "18446744073709551616", "1.5", "nan"]
 OPS = ("drop", "dup", "cell", "truncate", "delcell", "insert", "quote", "huge_int", "swap_header", "dup_name",
-       "zero_rows", "equal_times")
+       "zero_rows", "equal_times", "wide_blank", "blank_stamp")
+#: how the mutated text is written: its line ends (one kind, or mixed line by line, lone CRs included), a
+#: UTF-8 byte-order mark, another encoding
+BYTE_OPS = ("mixed_eol", "bom", "latin1", "utf16")
 
 
 @dataclass(frozen=True)
 class Case:
     name: str  # file name (its suffix matters to no reader: formats are detected from the content)
-    text: str
+    data: bytes
     args: tuple[str, ...] = ()
     ops: tuple[str, ...] = ()
     bodies: int | None = None  # rigid bodies the header still declares (None: not known from the header)
@@ -171,6 +174,14 @@ def _apply(op: str, lines: list[str], rng: np.random.Generator) -> list[str]:
         del lines[h:]
     elif op == "equal_times":
         lines[h:] = [_same_time(line) for line in lines[h:]]
+    elif op == "wide_blank":  # a line of separators alone, up to 100,000 wide
+        lines.insert(d, _sep(lines[d]) * int(rng.choice([10, 1000, 100_000])))
+    elif op == "blank_stamp":  # a data row's first cells blank (a stamp, a frame number)
+        sep = _sep(lines[d])
+        cells = lines[d].split(sep)
+        for j in range(min(len(cells), int(rng.integers(1, 4)))):
+            cells[j] = ""
+        lines[d] = sep.join(cells)
     return lines
 
 
@@ -228,8 +239,27 @@ def mutate(name: str, text: str, rng: np.random.Generator, n_bodies: int | None 
         args = ("--units", str(rng.choice(["m", "cm", "mm", "auto"])))
     elif r < 0.45:
         args = ("--up", str(rng.choice(["y", "z"])))
-    nl = "\r\n" if rng.random() < 0.3 else "\n"
-    return Case(name, nl.join(lines) + (nl if lines else ""), args, ops, None if changed else n_bodies)
+    data, byte_ops = _encode(lines, rng)
+    ops = ops + byte_ops
+    bodies = None if changed or "utf16" in byte_ops else n_bodies
+    return Case(name, data, args, ops, bodies)
+
+
+def _encode(lines: list[str], rng: np.random.Generator) -> tuple[bytes, tuple[str, ...]]:
+    """The lines as a file: LF or CRLF line ends, or (``mixed_eol``) LF, CRLF or a lone CR line by line;
+    sometimes a UTF-8 byte-order mark, latin-1 or UTF-16."""
+    ops = tuple(op for op, p in (("mixed_eol", 0.15), ("bom", 0.12), ("latin1", 0.05), ("utf16", 0.02))
+                if rng.random() < p)
+    if "mixed_eol" in ops:
+        ends = rng.choice(["\n", "\r\n", "\r"], size=len(lines), p=[0.6, 0.25, 0.15])
+        text = "".join(line + str(e) for line, e in zip(lines, ends))
+    else:
+        nl = "\r\n" if rng.random() < 0.3 else "\n"
+        text = nl.join(lines) + (nl if lines else "")
+    if "utf16" in ops:
+        return text.encode("utf-16"), ops
+    data = text.encode("latin-1", errors="replace") if "latin1" in ops else text.encode("utf-8")
+    return (b"\xef\xbb\xbf" + data if "bom" in ops else data), ops
 
 
 def check_output(out: Path) -> str:
@@ -262,7 +292,7 @@ def check_output(out: Path) -> str:
 def judge(case: Case, tmp: Path, command: str = "convert") -> Verdict:
     """Run the case through the command line in this process."""
     src = tmp / case.name
-    src.write_text(case.text, encoding="utf-8")
+    src.write_bytes(case.data)
     out = tmp / "out.csv"
     if out.exists():
         out.unlink()

@@ -1,4 +1,4 @@
-"""C3D markers to rigid bodies (:mod:`mocap_io.c3d`): the C3D files are written here, with ezc3d, from the
+"""C3D markers to rigid bodies (:mod:`mocap_io.c3d`): the C3D files are written here, with the c3d package, from the
 committed Motive take of remove_nut and a marker template per body, with 0.3 mm of marker noise."""
 import subprocess
 import sys

@@ -9,7 +9,8 @@ from hypothesis import strategies as st
 
 import mocap_io
 from mocap_io import MocapFormatError, Take
-from pipeline.benchmarks.mocap_fuzz import OPS, judge, mutate, sources
+from pipeline.benchmarks.mocap_fuzz import BYTE_OPS, OPS, judge, mutate, sources
+from pipeline.benchmarks.mocap_fuzz_binary import BINARY_OPS, mutate_binary
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 SOURCES = sorted(p for p in DATA.glob("*.csv") if p.stat().st_size < 200_000)
@@ -87,3 +88,30 @@ def test_each_mutation_class_ends_clean(tmp_path, fuzz_sources, op):
         assert v.ok, (name, case.args, v)
         kinds.add(v.kind)
     assert kinds  # every case was judged
+
+
+def test_the_written_bytes_carry_each_line_end_mark_and_encoding(fuzz_sources, tmp_path):
+    """The fuzzer's byte mutations happen: mixed line ends (lone CRs too), a byte-order mark, latin-1, UTF-16,
+    and every such case ends clean."""
+    rng = np.random.default_rng(5)
+    seen = set()
+    for k in range(400):
+        name, text, n_bodies = fuzz_sources[k % len(fuzz_sources)]
+        case = mutate(name, text, rng, n_bodies, ops=())
+        seen |= set(case.ops) & set(BYTE_OPS)
+        if "mixed_eol" in case.ops and "utf16" not in case.ops:
+            assert b"\r" in case.data
+        assert judge(case, tmp_path).ok, (name, case.ops)
+    assert seen == set(BYTE_OPS)
+
+
+def test_bags_and_c3d_files_end_clean_under_every_mutation(tmp_path):
+    rng = np.random.default_rng(11)
+    seen, kinds = set(), set()
+    for _ in range(120):
+        case = mutate_binary(rng, tmp_path)
+        v = judge(case, tmp_path, "info" if rng.random() < 0.2 else "convert")
+        assert v.ok, (case.name, case.ops, case.args, v)
+        seen |= set(case.ops)
+        kinds.add(v.kind)
+    assert seen == set(BINARY_OPS) and kinds == {"exit0", "exit2"}

@@ -93,3 +93,20 @@ def test_a_line_of_separators_alone_is_blank_whatever_its_width(src, width, tmp_
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "row 10" in r.stderr and not (tmp_path / "o.csv").exists()
+
+
+@pytest.mark.parametrize("src", READABLE, ids=lambda p: p.name[:30])
+def test_one_row_100000_cells_wide_is_read_or_refused_in_one_line(src, tmp_path):
+    """Not blank (a number in its first cell): pandas read in chunks took the chunk without it as too narrow
+    ("Too many columns specified") and typed a column two ways (a DtypeWarning); read in one chunk, the row is
+    data or an error naming it."""
+    lines = _lines(src.read_bytes())
+    sep = b"\t" if b"\t" in lines[len(lines) // 2] else b","
+    k = len(lines) // 2
+    f = tmp_path / src.name
+    f.write_bytes(b"".join(lines[:k] + [b"1" + sep * 100_000 + b"\n"] + lines[k:]))
+    r = subprocess.run([sys.executable, "-W", "error", "-m", "mocap_io", "convert", str(f), "--out", str(tmp_path / "o.csv")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode in (0, 2) and "Traceback" not in r.stderr and "Warning" not in r.stderr, r.stderr[-500:]
+    if r.returncode == 2:
+        assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "o.csv").exists()

@@ -22,6 +22,7 @@ from tqdm import tqdm
 from mocap_io.atomic import atomic_write_text
 from pipeline.core.sources import git_commit
 from pipeline.benchmarks.mocap_fuzz import judge, mutate, sources
+from pipeline.benchmarks.mocap_fuzz_binary import BINARY_KINDS, mutate_binary
 
 ROOT = Path(__file__).resolve().parents[3]
 
@@ -33,6 +34,8 @@ def main(argv=None) -> int:
     ap.add_argument("--data", type=Path, default=ROOT / "tests" / "data", help="real exports to mutate")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "mocap_io" / "fuzz.json")
     ap.add_argument("--keep", type=Path, default=None, help="folder for the files of the findings")
+    ap.add_argument("--binary-share", type=float, default=0.3,
+                    help="share of the cases that are ROS bags and C3D files (default 0.3)")
     a = ap.parse_args(argv)
     if a.cases < 1:
         ap.error("--cases must be at least 1")
@@ -45,8 +48,12 @@ def main(argv=None) -> int:
         tmp = Path(d)
         srcs = sources(a.data, rng, tmp)
         for k in tqdm(range(a.cases), desc="fuzz", unit="case", disable=None):
-            name, text, n_bodies = srcs[int(rng.integers(len(srcs)))]
-            case = mutate(name, text, rng, n_bodies)
+            if rng.random() < a.binary_share:
+                case = mutate_binary(rng, tmp)
+                name = case.name
+            else:
+                name, text, n_bodies = srcs[int(rng.integers(len(srcs)))]
+                case = mutate(name, text, rng, n_bodies)
             command = "info" if rng.random() < 0.2 else "convert"
             v = judge(case, tmp, command)
             counts[v.kind] += 1
@@ -57,7 +64,7 @@ def main(argv=None) -> int:
                                  "args": list(case.args), "kind": v.kind, "detail": v.detail})
                 if a.keep:
                     a.keep.mkdir(parents=True, exist_ok=True)
-                    (a.keep / f"case{k}_{name}").write_text(case.text)
+                    (a.keep / f"case{k}_{name}").write_bytes(case.data)
     elapsed = time.perf_counter() - t0
     report = {
         "cases": a.cases, "seed": a.seed, "commit": git_commit(), "machine": f"{platform.node()} {platform.machine()} "
@@ -65,7 +72,8 @@ def main(argv=None) -> int:
         "tracebacks": counts["traceback"], "warnings": counts["warning"], "wrong_exit0_outputs": counts["wrong-output"],
         "bad_error_lines": counts["bad-error"], "left_outputs": counts["left-output"],
         "exit0": counts["exit0"], "exit2": counts["exit2"], "cases_per_mutation": dict(sorted(per_op.items())),
-        "sources": [s for s, _, _ in srcs], "findings": findings[:200],
+        "binary_share": a.binary_share, "sources": [s for s, _, _ in srcs] + [n for n, _, _ in BINARY_KINDS],
+        "findings": findings[:200],
     }
     atomic_write_text(a.out, json.dumps(report, indent=2) + "\n")
     bad = len(findings)
