@@ -108,3 +108,25 @@ def test_example_task_runs_end_to_end_from_its_task_file(tmp_path, capsys):
     assert rep["success"] and rep["task"] == "peg_in_hole" and rep["task_file"].endswith("task.toml")
     m = rep["execution"]["metrics"]
     assert m["goal_error_mm"] < 2.0 and m["max_penetration_mm"] <= 0.3
+
+
+def test_a_built_in_task_replays_a_take_recorded_as_a_ros_bag(tmp_path, capsys):
+    """remove_nut's take as a VRPN recording would have it (.mcap, /vrpn/<tracker>/pose, the lost frames not
+    published), replayed: run_task.py --demo take.mcap --moving-body nut --reference-body hub."""
+    import dataclasses
+
+    import mocap_io
+    from mocap_io.bag_writer import write_take_bag
+    from tasks import demo_path
+
+    take = mocap_io.read(demo_path("remove_nut"))
+    names = {"lug_nut": "nut", "hub": "hub"}
+    take = dataclasses.replace(take, bodies={names[n]: dataclasses.replace(b, name=names[n])
+                                             for n, b in take.bodies.items()})
+    bag = write_take_bag(take, tmp_path / "take.mcap")
+    out = tmp_path / "run"
+    code, so, err = call(run_task.main, "remove_nut", "--demo", bag, "--moving-body", "nut", "--reference-body", "hub",
+                         "--no-video", "--out", out, capsys=capsys)
+    assert code == 0, err
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["success"] and rep["execution"]["metrics"]["goal_error_mm"] < 2.0
