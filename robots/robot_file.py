@@ -12,7 +12,6 @@ Every error names the file and the key, as ``robots/panda.toml: [arm] tool: no l
 from __future__ import annotations
 
 import enum
-import hashlib
 import importlib.metadata
 import logging
 import re
@@ -240,6 +239,23 @@ def _sample_fixed(co: Table, fixed: dict) -> tuple[str, ...]:
     return sample_fixed
 
 
+@lru_cache(maxsize=256)
+def _file_digest(path: str, mtime_ns: int, size: int) -> str:
+    return digest(Path(path).read_bytes())
+
+
+def _content_digest(robot_file: bytes, source: Path, urdf: Path) -> str:
+    """The robot's key for what is cached of it (its self-collision pairs): the content of the robot file,
+    of the URDF it names and of every mesh that URDF uses, in order, never where they are, so that the same
+    robot installed at another path, or on another machine, has the same key."""
+    meshes = re.findall(r'filename="([^"]+)"', urdf.read_text())
+    parts = [robot_file, source.read_bytes()]
+    for m in meshes:
+        st = Path(m).stat()
+        parts.append(_file_digest(m, st.st_mtime_ns, st.st_size))
+    return digest(*parts, length=16)
+
+
 def load_robot_file(path: Path | str) -> RobotSpec:
     """The robot of a robot file. Raises :class:`RobotFileError` (an ``InputError``) naming the file and key,
     and the link or joint the URDF lacks."""
@@ -279,7 +295,7 @@ def load_robot_file(path: Path | str) -> RobotSpec:
     spec = RobotSpec(name=name, file=file, description=description, source=source, urdf=urdf, tool_link=tool, root=root_link,
                      T_link_tool=T_link_tool, arm_joints=joints, rest=rest, fixed=fixed, gripper=gripper,
                      velocity_rad_s=vel, acceleration_rad_s2=acc, counterbalance=counter, sample_fixed=sample_fixed,
-                     digest=hashlib.sha256(data + urdf.read_bytes()).hexdigest()[:16])
+                     digest=_content_digest(data, source, urdf))
     kin = _check_names(spec, a, fx, root)
     if root_link:
         spec = replace(spec, T_urdfroot_root=_root_pose(spec, kin, a))

@@ -131,3 +131,23 @@ def test_the_base_pose_places_the_arm_root(tmp_path, client):
     assert np.allclose(robot.fk(q), robot.pybullet_tool_pose(), atol=1e-9)
     with pytest.raises(RobotFileError, match=r"\[arm\] root: 'fore' moves with the arm joint 'elbow'"):
         load_robot_file(_write(tmp_path, body.format("fore")))
+
+
+def test_the_key_of_a_robot_is_its_content_not_where_it_is(tmp_path, monkeypatch):
+    """A copy of a robot file at another path, and the same package installed elsewhere, keep the key: a
+    fresh install finds the shipped self-collision pairs instead of sampling 3,000 configurations again."""
+    import shutil
+
+    import robots.self_collision as sc
+    from robots.robot_file import load_robot_file
+
+    for name in ROBOT_NAMES:
+        spec = get_robot(name)
+        copy = tmp_path / name / f"{name}.toml"
+        copy.parent.mkdir()
+        shutil.copy(spec.file, copy)
+        assert load_robot_file(copy).digest == spec.digest, name
+        monkeypatch.setattr(sc, "_compute", lambda *a, **k: pytest.fail("sampled again"))
+        monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "empty_cache"))  # nothing but the shipped file
+        d = sc.self_collision_pairs(load_robot_file(copy))
+        assert d["key"]["robot_digest"] == spec.digest and d["check"]
