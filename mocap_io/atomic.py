@@ -9,7 +9,7 @@ from typing import BinaryIO, Callable
 
 import numpy as np
 
-__all__ = ["atomic_write_text", "atomic_write_bytes", "atomic_write_with", "atomic_write_via", "atomic_write_json", "atomic_write_npz",
+__all__ = ["atomic_write_text", "atomic_write_bytes", "atomic_write_with", "atomic_write_json", "atomic_write_npz",
            "jsonable", "umask_mode"]
 
 
@@ -34,28 +34,6 @@ def atomic_write_with(path, write: Callable[[BinaryIO], object]) -> Path:
     try:
         with os.fdopen(fd, "wb") as fh:
             write(fh)
-        os.chmod(tmp, umask_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
-
-
-def atomic_write_via(path, write: Callable[[Path], object], suffix: str | None = None) -> Path:
-    """Call ``write(tmp_path)`` for a writer that takes a file name (a native library), on a temporary name
-    beside ``path`` (with ``path``'s suffix, or ``suffix``, for writers that go by it), then rename it over
-    ``path``; on any exception the temporary file is removed and ``path`` is left as it was."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix if suffix is None else suffix,
-                               dir=path.parent)
-    os.close(fd)
-    try:
-        write(Path(tmp))
         os.chmod(tmp, umask_mode())
         os.replace(tmp, path)
     except BaseException:
