@@ -23,7 +23,7 @@ from tasks.reach import start_goal_configurations, why_unreachable
 from tasks.clearance import MIN_CLEARANCE_M, settle_free, tightest_clearance
 from tasks.scene import object_radius
 from pipeline.core.processes import helper_context
-from pipeline.core.errors import PlanningError
+from pipeline.core.errors import PipelineError, PlanningError
 from pipeline.learning.learn import LearnedConstraints
 from pipeline.planning import CBiRRTConfig, PlanningProblem, PlanResult, PlanStatus
 from pipeline.planning.api import Method, as_method, is_applicable, not_applicable, plan, validated
@@ -121,20 +121,24 @@ def _ik_functions(task, robot, checker):
 
 
 def problem_for_task(task, scene, learned: LearnedConstraints | None, rng: np.random.Generator,
-                     n_goals: int = 3, q_start: np.ndarray | None = None, q_goals=None) -> PlanningProblem:
+                     n_goals: int = 3, q_start: np.ndarray | None = None, q_goals=None,
+                     refuse_pose_violation: bool = True) -> PlanningProblem:
     """Start configuration (the most comfortable collision-free IK solution of the start pose), several
     goal configurations, the world-frame pose constraint and guiding TSRs (placed through the task's
     reference frame), IK and goal sampling for the planners, and the task's hard requirement. ``scene``
     must have been built ``with_robot=True``. ``q_start``/``q_goals`` override the IK (e.g. to give
-    parallel planners the same problem)."""
+    parallel planners the same problem). A start or goal outside the pose constraint raises, or with
+    ``refuse_pose_violation=False`` is kept in ``pose_violation`` for the planners that do not keep it."""
     robot, checker = scene.robot, scene.checker
     task = settled_task(task, scene)
     q_start, q_goals = _start_and_goals(task, scene, rng, n_goals, q_start, q_goals)
-    cons, guiding, demo = (), (), ()
+    cons, guiding, demo, violation = (), (), (), ""
     if learned is not None:
         cons = (learned.pose_constraint_world,)
-        guiding = _reach_ends(task, tuple(None if t is None else t.in_frame(task.T_world_ref)
-                                          for _, t in learned.guiding_ref), cons)
+        guiding, violation = _reach_ends(task, tuple(None if t is None else t.in_frame(task.T_world_ref)
+                                                     for _, t in learned.guiding_ref), cons)
+        if violation and refuse_pose_violation:
+            raise PlanningError(violation)
         demo = tuple(np.einsum("ij,njk->nik", task.T_world_ref, learned.T_ref_obj[s:e])
                      for (s, e), _ in learned.guiding_ref)
     ik, sample_goal = _ik_functions(task, robot, checker)
@@ -143,14 +147,15 @@ def problem_for_task(task, scene, learned: LearnedConstraints | None, rng: np.ra
                            q_goals=tuple(np.asarray(g, dtype=float) for g in q_goals),
                            T_tool_object=task.T_tool_object, object_radius_m=object_radius(task),
                            clearance_m=planning_clearance_m(task, scene, learned), constraints=cons, guiding=guiding,
-                           guiding_poses=demo, ik=ik, sample_goal=sample_goal, requirement=req, name=task.name)
+                           guiding_poses=demo, ik=ik, sample_goal=sample_goal, requirement=req, name=task.name,
+                           pose_violation=violation)
 
 
-def _reach_ends(task, guiding: tuple, cons: tuple) -> tuple:
+def _reach_ends(task, guiding: tuple, cons: tuple) -> tuple[tuple, str]:
     """The guiding chain with its first TSR widened to hold the task's start and its last to hold the
     goal, when they lie outside (a nut the demonstration left seated at another angle about its stud) but
-    within the pose constraint. A start or goal that violates the pose constraint is refused at once,
-    naming the dimension and the distance."""
+    within the pose constraint; and why no path can keep the pose constraint, naming the dimension and the
+    distance, when the start or the goal violates it ("" otherwise)."""
     ends = [(0, "start", task.T_world_start), (len(guiding) - 1, "goal", task.T_world_goal)]
     out = list(guiding)
     for k, what, T in ends:
@@ -158,9 +163,10 @@ def _reach_ends(task, guiding: tuple, cons: tuple) -> tuple:
             d = c.displacement(T)
             if np.linalg.norm(d) > POSE_TOL:
                 j = int(np.argmax(np.abs(d)))
-                raise PlanningError(f"{task.name}: the {what} pose violates the learned pose constraint by "
-                                    f"{_dim_amount(j, d[j])} ({DIMS[j]}): no path can keep the constraint there; "
-                                    f"give the {what} an orientation the demonstration held")
+                return guiding, (f"{task.name}: the {what} pose violates the learned pose constraint by "
+                                 f"{_dim_amount(j, d[j])} ({DIMS[j]}): no path can keep the constraint there; give the "
+                                 f"{what} an orientation the demonstration held, or plan with --method race (the "
+                                 f"conventional entrant does not keep it)")
         g = out[k] if out else None
         if g is None:
             continue
@@ -170,7 +176,7 @@ def _reach_ends(task, guiding: tuple, cons: tuple) -> tuple:
             log.info("%s: the %s lies %s (%s) outside the %s guiding TSR; the TSR is widened to hold it",
                      task.name, what, _dim_amount(j, d[j]), DIMS[j], "first" if k == 0 else "last")
             out[k] = g.extended_to(T)
-    return tuple(out)
+    return tuple(out), ""
 
 
 #: how far (m + rad) a start or goal may lie outside the pose constraint (the planner's constraint tolerance)
@@ -208,7 +214,8 @@ def plan_task(task, learned: LearnedConstraints | None, method: str | Method = M
         if scene is None:
             scene = build_scene(task, c, with_robot=True)
         rng = np.random.default_rng(seed)
-        prob = problem_for_task(task, scene, learned, rng, q_start=q_start, q_goals=q_goals)
+        prob = problem_for_task(task, scene, learned, rng, q_start=q_start, q_goals=q_goals,
+                                refuse_pose_violation=method is Method.CBIRRT_GUIDING_POSE)
         setup_s = time.perf_counter() - t0
         if method is Method.RACE:
             res = race(task, learned, prob, rng, cfg) if is_applicable(prob, method) else not_applicable(method)
@@ -229,6 +236,8 @@ def _entrant(task, learned, method: Method, cfg: CBiRRTConfig, seed: int, q_star
         res = plan_task(task, learned, method, cfg, seed, q_start=q_start, q_goals=q_goals).result
         out.put((method, res.status, None if res.path is None else res.path.tolist(), res.time_s, res.reason,
                  res.stats))
+    except PipelineError as e:  # a reason for the user (a goal outside the pose constraint)
+        out.put((method, PlanStatus.FAILURE, None, 0.0, str(e), {}))
     except Exception as e:  # noqa: BLE001 - report any failure of the child to the parent
         out.put((method, PlanStatus.FAILURE, None, 0.0, f"{type(e).__name__}: {e}", {}))
 
@@ -287,8 +296,9 @@ def race(task, learned: LearnedConstraints | None, problem: PlanningProblem, rng
     # the winner validated its path under its own chain in its process; the parent re-validates it under
     # the pose constraint where the winner kept it (every entrant keeps it where the task requires it)
     cons = tuple(problem.constraints) if method == Method.CBIRRT_GUIDING_POSE else ()
+    others = {str(m): reasons.get(m, f"stopped when {method} won") for m in entrants if m != method}
     return PlanResult(PlanStatus.SUCCESS, path, dt, {"winner": str(method), "winner_time_s": t, "entrants": names,
-                                                     "winner_stats": stats},
+                                                     "others": others, "winner_stats": stats},
                       edge_constraints=tuple([cons] * (len(path) - 1)))
 
 

@@ -185,7 +185,8 @@ def _plan_and_retime(task, learned, cfg: RunConfig, out: Path, rep: RunReport, c
         atomic_write_npz(out / "path.npz", path=res.path)
         rep.artefacts["path"] = str(out / "path.npz")
         clock.stop()
-        say(f"[3/5] plan: {res.method} found a validated path of {len(res.path)} waypoints in {res.time_s:.1f} s")
+        say(f"[3/5] plan: {res.method} found a validated path of {len(res.path)} waypoints in {res.time_s:.1f} s"
+            + _race_line(res))
         clock.start(RunStage.RETIME)
         cons = tuple(prob.constraints) if uses_pose_constraint(cfg.method) else ()
 
@@ -209,6 +210,14 @@ def _plan_and_retime(task, learned, cfg: RunConfig, out: Path, rep: RunReport, c
     say(f"[4/5] retime: {traj.retimer}, {traj.duration_s:.1f} s trajectory, max limit ratios "
         f"v {traj.limit_ratios['velocity']:.2f} a {traj.limit_ratios['acceleration']:.2f}")
     return traj, (planned_T, planned_traj_T)
+
+
+def _race_line(res) -> str:
+    """The race's outcome: which entrant won, and why each other one did not."""
+    if "winner" not in res.stats:
+        return ""
+    others = "; ".join(f"{m}: {why}" for m, why in res.stats.get("others", {}).items())
+    return f" ({res.stats['winner']} won" + (f"; {others}" if others else "") + ")"
 
 
 def _execute(task, learned, traj: Trajectory, planned, cfg: RunConfig, out: Path, rep: RunReport, clock: _Clock,

@@ -94,6 +94,8 @@ def plan(problem: PlanningProblem, method: str | Method = DEFAULT_METHOD, cfg: C
         return not_applicable(method)
     if problem.requirement is not None and not problem.constraints and uses_pose_constraint(method):
         raise ValueError("the task has an orientation requirement but the problem has no pose constraint")
+    if problem.pose_violation and uses_pose_constraint(method):
+        return PlanResult(PlanStatus.FAILURE, None, 0.0, {}, problem.pose_violation, method=method)
     if method is Method.OMPL_RRTCONNECT:
         res = ompl_rrtconnect(problem, rng, cfg)
     else:

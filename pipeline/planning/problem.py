@@ -60,6 +60,9 @@ class PlanningProblem:
     sample_goal: Callable | None = None  # sample_goal(rng) -> a new collision-free goal configuration or None
     requirement: Callable | None = None  # requirement(T_world_object) -> bool: the task's hard requirement
     name: str = "problem"  # names the problem in log lines (the task's name)
+    # why no path can keep the pose constraint (a start or goal outside it), or "": a planner that keeps the
+    # constraint fails at once with this reason; the others plan as usual
+    pose_violation: str = ""
 
 
 def object_pose(problem: PlanningProblem, q: np.ndarray) -> np.ndarray:

@@ -1,4 +1,5 @@
 """Planning on the PR2 with committed learned constraints (headless PyBullet)."""
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -70,19 +71,18 @@ def test_a_goal_outside_the_last_guiding_tsr_widens_it_and_a_tilted_one_is_refus
     from types import SimpleNamespace
 
     from mocap_io.transforms import make_pose, rpy_to_matrix
-    from pipeline.core.errors import PlanningError
     from pipeline.plan_stage import _reach_ends
     from pipeline.core.tsr import TSR
     last = TSR(np.eye(4), np.eye(4), np.array([[-0.001, 0.001]] * 3 + [[-0.02, 0.02]] * 2 + [[-0.1, 0.1]]))
     upright = TSR(np.eye(4), np.eye(4), np.array([[-np.inf, np.inf]] * 3 + [[-0.1, 0.1]] * 2 + [[-np.inf, np.inf]]))
     goal = make_pose(rpy_to_matrix(np.array([0.0, 0.0, np.pi / 2])), [0, 0, 0])
     task = SimpleNamespace(name="t", T_world_start=np.eye(4), T_world_goal=goal)
-    first, widened = _reach_ends(task, (None, last), (upright,))
-    assert first is None and widened.contains(goal) and not last.contains(goal)
+    (first, widened), why = _reach_ends(task, (None, last), (upright,))
+    assert first is None and widened.contains(goal) and not last.contains(goal) and why == ""
     tilted = SimpleNamespace(name="t", T_world_start=np.eye(4),
                              T_world_goal=make_pose(rpy_to_matrix(np.array([0.3, 0.0, 0.0])), [0, 0, 0]))
-    with pytest.raises(PlanningError, match=r"goal pose violates the learned pose constraint by 11.46 deg \(roll\)"):
-        _reach_ends(tilted, (None, last), (upright,))
+    _, why = _reach_ends(tilted, (None, last), (upright,))
+    assert re.search(r"goal pose violates the learned pose constraint by 11.46 deg \(roll\).*--method race", why), why
 
 
 def test_a_start_resting_in_contact_is_moved_out_and_one_deep_inside_is_refused(client):
@@ -102,3 +102,30 @@ def test_a_start_resting_in_contact_is_moved_out_and_one_deep_inside_is_refused(
     deep = replace(task, T_ref_start=translation([0, 0, -0.006]) @ task.T_ref_start)
     with pytest.raises(PlanningError, match=r"the object at its start pose is [0-9.]+ mm inside the scene"):
         settled_task(deep, scene)
+
+
+def test_the_race_races_when_the_goal_violates_the_pose_constraint(learned_dir):
+    """The paper's Section 6 remedy where it is needed: a goal tilted 30 deg, outside the pose constraint
+    remove_nut learned (roll and pitch bounded). The default method refuses at once and names the race; the
+    race runs anyway, its constrained entrant fails with that reason, and the conventional entrant's path
+    (not kept to the constraint, validated) is the result."""
+    from mocap_io.transforms import make_pose, rpy_to_matrix
+    from pipeline.core.errors import PlanningError
+    from pipeline.learning.learn import load_learned
+    from pipeline.planning import CBiRRTConfig, PlanStatus
+    from pipeline.plan_stage import plan_task
+    from tasks import get_task
+
+    learned = load_learned(learned_dir("remove_nut") / "remove_nut" / "learned.json")
+    task = get_task("remove_nut")
+    start = task.T_ref_goal  # in free space, beside the hub: the conventional planner needs no passage
+    goal = make_pose(rpy_to_matrix(np.radians([30.0, 0.0, 0.0])) @ start[:3, :3], start[:3, 3] + [0.0, 0.05, 0.05])
+    task = replace(task, T_ref_start=start, T_ref_goal=goal)
+    cfg = replace(CBiRRTConfig(), timeout_s=60.0)
+    with pytest.raises(PlanningError, match="violates the learned pose constraint.*--method race"):
+        plan_task(task, learned, "cbirrt-guiding-pose", cfg, seed=0)
+    res = plan_task(task, learned, "race", cfg, seed=0).result
+    assert res.status is PlanStatus.SUCCESS, res.reason
+    assert res.stats["winner"] == "cbirrt" and res.stats["validation"]["ok"]
+    assert "violates the learned pose constraint" in res.stats["others"]["cbirrt-guiding-pose"]
+    assert not learned.pose_constraint_world.contains(task.T_world_goal, tol=1e-3)
