@@ -12,13 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
-from mocap_io._table import MAX_ABS_VALUE
+from mocap_io._table import MAX_ABS_VALUE, first_out_of_range
 from mocap_io.errors import MocapFormatError
 from mocap_io.ros_types import MOCAP_TYPES, ODOMETRY, POSE_STAMPED, RIGID_BODIES, TF_MESSAGE, TRANSFORM_STAMPED, typestore
 
-__all__ = ["Stream", "TfSamples", "read_streams", "bag_kind", "body_name_of_topic", "TF_TOPICS"]
+__all__ = ["Stream", "TfSamples", "read_streams", "bag_kind", "body_name_of_topic"]
 
-TF_TOPICS = ("/tf", "/tf_static")
 _MAGIC = {b"#ROSBAG V2.0": "ROS 1 bag", b"SQLite format 3\x00": "ROS 2 bag (sqlite3)", b"\x89MCAP": "ROS 2 bag (mcap)"}
 #: a topic's last part that names what it carries, not the body
 _GENERIC = {"pose", "pose_stamped", "posestamped", "odom", "odometry", "transform", "tf", "rigid_body", "data"}
@@ -107,15 +106,15 @@ def _add(out: dict, key, topic, msgtype, body, frame, stamp, bag, k, n, pq) -> N
     out[key][4].add(stamp, bag, k, n, pq)
 
 
-def _message(msg, msgtype: str, topic: str, k: int, bag: int, body_of_topic, streams: dict, tf: TfSamples) -> None:
+def _message(msg, msgtype: str, topic: str, k: int, bag: int, streams: dict, tf: TfSamples) -> None:
     """Sort one deserialized message's poses into ``streams`` and ``tf``."""
     if msgtype == POSE_STAMPED:
-        _add(streams, topic, topic, msgtype, body_of_topic(topic), msg.header.frame_id, _stamp(msg.header), bag, k, k,
+        _add(streams, topic, topic, msgtype, body_name_of_topic(topic), msg.header.frame_id, _stamp(msg.header), bag, k, k,
              _pose(msg.pose.position, msg.pose.orientation))
     elif msgtype in (TRANSFORM_STAMPED, ODOMETRY):
         pose = ((msg.transform.translation, msg.transform.rotation) if msgtype == TRANSFORM_STAMPED
                 else (msg.pose.pose.position, msg.pose.pose.orientation))
-        body = msg.child_frame_id.strip("/") or body_of_topic(topic)
+        body = msg.child_frame_id.strip("/") or body_name_of_topic(topic)
         _add(streams, (topic, body), topic, msgtype, body, msg.header.frame_id, _stamp(msg.header), bag, k, k,
              _pose(*pose))
     elif msgtype == RIGID_BODIES:
@@ -162,7 +161,7 @@ def read_streams(path: Path, topics: Sequence[str] | None = None) -> tuple[list[
                 k = counts[topic] = counts.get(topic, -1) + 1
                 msg = reader.deserialize(raw, conn.msgtype)
                 seen_tf |= conn.msgtype == TF_MESSAGE
-                _message(msg, conn.msgtype, topic, k, int(bag_ns), body_name_of_topic, streams, tf)
+                _message(msg, conn.msgtype, topic, k, int(bag_ns), streams, tf)
     except MocapFormatError:
         raise
     except Exception as e:  # noqa: BLE001 - rosbags, sqlite3, struct, mcap: a bag it cannot read, one line
@@ -182,8 +181,6 @@ def read_streams(path: Path, topics: Sequence[str] | None = None) -> tuple[list[
 def _in_range(path, topic: str, index: np.ndarray, pq: np.ndarray) -> None:
     """A pose value beyond :data:`~mocap_io._table.MAX_ABS_VALUE` (infinities included; NaN is an occlusion)
     is an error naming the message."""
-    with np.errstate(invalid="ignore"):
-        bad = np.flatnonzero(np.any(np.abs(pq) > MAX_ABS_VALUE, axis=1))
-    if len(bad):
-        v = pq[bad[0]][np.abs(pq[bad[0]]) > MAX_ABS_VALUE][0]
-        raise MocapFormatError(path, f"topic {topic}, message {int(index[bad[0]])}: a pose value {v:g} is out of range")
+    at = first_out_of_range(pq, MAX_ABS_VALUE)
+    if at is not None:
+        raise MocapFormatError(path, f"topic {topic}, message {int(index[at[0]])}: a pose value {pq[at]:g} is out of range")

@@ -24,7 +24,7 @@ from mocap_io.transforms import R_ZUP_FROM_YUP, linear_columns, matrix_to_quat, 
 __all__ = ["UNIT_SCALE", "MAX_FRAME", "MAX_ABS_TIME_S", "MAX_ABS_POSITION_M", "check_args",
            "fixed_units", "no_rows", "frame_numbers", "check_times", "times_from_column", "frame_jumps",
            "drop_repeats", "up_rotation", "check_positions", "rate_hz", "make_track", "markers_to_world",
-           "unit_from_label", "unique_names"]
+           "unit_from_label", "unique_names", "quaternion_rows"]
 
 UNIT_SCALE = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 #: Largest frame number accepted.
@@ -220,12 +220,19 @@ def make_track(name: str, frames: np.ndarray, times: np.ndarray, P_file: np.ndar
                           positions_m=Pz, quaternions_xyzw=Qz, valid=valid, mean_marker_error_m=err, body_id=body_id)
 
 
+def quaternion_rows(Q: np.ndarray, P: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The norms of xyzw quaternions (n, 4); the rows that hold a unit one (within 1 %) and, where ``P`` is
+    given, a whole position too; and the indices of the rows whose quaternion is set but is no unit one. A
+    blank (NaN) or all-zero quaternion is an occlusion; a wrong one is an error for the reader to name."""
+    qn = np.sqrt(np.einsum("ij,ij->i", Q, Q))  # NaN where a cell is blank
+    finite = np.isfinite(qn) if P is None else np.isfinite(qn) & np.isfinite(P).all(axis=1)
+    unit = finite & (np.abs(qn - 1.0) < 0.01)
+    return qn, unit, np.flatnonzero(finite & ~unit & (qn > 1e-6))
+
+
 def _unit_quats(path, name, P, Q, rows):
     """The rows with a full pose and a unit quaternion, and the quaternions normalised."""
-    qn = np.sqrt(np.einsum("ij,ij->i", Q, Q))  # NaN where a cell is blank
-    finite = np.isfinite(qn) & np.isfinite(P).all(axis=1)
-    valid = finite & (np.abs(qn - 1.0) < 0.01)
-    bad = np.flatnonzero(finite & ~valid & (qn > 1e-6))  # an all-zero quaternion is an occlusion
+    qn, valid, bad = quaternion_rows(Q, P)
     if len(bad) and path is not None:
         raise MocapFormatError(path, f"body {name!r}: quaternion norm {float(qn[bad[0]]):.3f} is not 1",
                                row=int(rows[bad[0]]) if rows is not None else None)

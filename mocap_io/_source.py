@@ -15,17 +15,11 @@ from pathlib import Path
 
 from mocap_io.errors import MocapFormatError
 
-__all__ = ["Source", "BOM", "line_start_count"]
+__all__ = ["Source", "BOM"]
 
-_NL, _CR = ord("\n"), ord("\r")
 BOM = b"\xef\xbb\xbf"
 #: a line end: CRLF, LF or a lone CR
 _LINE_END = re.compile(rb"\r\n|\n|\r")
-
-
-def line_start_count(data: bytes, end: int) -> int:
-    """How many lines start in ``data[:end]``, the first one included (the 1-based row of ``end``)."""
-    return 1 + sum(1 for m in _LINE_END.finditer(data, 0, end) if m.end() <= end)
 
 
 class Source:

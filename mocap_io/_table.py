@@ -22,7 +22,8 @@ import polars as pl
 from mocap_io._source import Source
 from mocap_io.errors import MocapFormatError
 
-__all__ = ["Source", "NumericBlock", "RowsUnconfirmed", "read_numeric", "first_out_of_range", "MAX_ABS_VALUE",
+__all__ = ["Source", "NumericBlock", "RowsUnconfirmed", "read_numeric", "first_out_of_range", "line_starts",
+           "MAX_ABS_VALUE",
            "NA_CELLS"]
 
 #: Ranges longer than this are parsed as two halves in parallel.
@@ -68,7 +69,7 @@ class NumericBlock:
             raise RowsUnconfirmed()
 
 
-def _line_starts(arr: np.ndarray) -> np.ndarray:
+def line_starts(arr: np.ndarray) -> np.ndarray:
     """Start offsets of the lines in ``arr``: after ``\\n``, and after a ``\\r`` not followed by ``\\n``
     (pandas' C engine ends a line at either; lone ``\\r`` are looked for only when there are more
     ``\\r`` than ``\\r\\n``)."""
@@ -101,7 +102,7 @@ def _scan_block(data, sep: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     only separators and white space: that takes a byte-by-byte look only for lines with fewer bytes than
     two per cell (a row of numbers has more), found from the line lengths."""
     arr = np.frombuffer(data, dtype=np.uint8)
-    starts = _line_starts(arr)
+    starts = line_starts(arr)
     if not len(starts):
         return starts, starts, starts.astype(bool)
     seps = np.add.reduceat((arr == ord(sep)).view(np.uint8), starts, dtype=np.uint32).astype(np.int64)
@@ -189,7 +190,7 @@ def _split(source: Source, start: int, end: int) -> tuple[int, int] | None:
     if nl < 0:
         return None
     mid = start + (end - start) // 2 + nl + 1
-    lines = sum(len(_line_starts(np.frombuffer(data, dtype=np.uint8)))
+    lines = sum(len(line_starts(np.frombuffer(data, dtype=np.uint8)))
                 for _, data in source.blocks(start, mid, 1 << 22))
     return mid, lines
 

@@ -20,7 +20,8 @@ from mocap_io.atomic import umask_mode
 from mocap_io.ros_types import ODOMETRY, POSE_STAMPED, RIGID_BODIES, TF_MESSAGE, TRANSFORM_STAMPED, typestore
 from mocap_io.take import Take
 
-__all__ = ["STORAGES", "STYLES", "BagMessage", "write_messages", "write_take_bag", "ros_time"]
+__all__ = ["STORAGES", "STYLES", "BagMessage", "write_messages", "write_take_bag", "ros_time", "ros_duration",
+           "sec_nanosec", "header_msg", "pose_msg"]
 
 STORAGES = ("mcap", "sqlite3", "mcap-folder", "sqlite3-folder", "ros1")
 #: how a take's bodies are published: PoseStamped per body (VRPN), TransformStamped per body, Odometry per
@@ -38,18 +39,32 @@ class BagMessage:
     msg: object
 
 
-def ros_time(store, t_s: float):
-    """A ``builtin_interfaces/Time`` of ``t_s`` seconds (non-negative)."""
+def sec_nanosec(t_s: float) -> tuple[int, int]:
+    """``t_s`` seconds (non-negative) as whole seconds and nanoseconds, as ROS stamps and durations hold them."""
     ns = int(round(float(t_s) * 1e9))
-    return store.types["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    return ns // 1_000_000_000, ns % 1_000_000_000
 
 
-def _header(store, ros1: bool, t_s: float, frame: str, seq: int = 0):
+def ros_time(store, t_s: float):
+    """A ``builtin_interfaces/Time`` of ``t_s`` seconds."""
+    sec, nanosec = sec_nanosec(t_s)
+    return store.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
+
+
+def ros_duration(store, t_s: float):
+    """A ``builtin_interfaces/Duration`` of ``t_s`` seconds."""
+    sec, nanosec = sec_nanosec(t_s)
+    return store.types["builtin_interfaces/msg/Duration"](sec=sec, nanosec=nanosec)
+
+
+def header_msg(store, t_s: float, frame: str, ros1: bool = False, seq: int = 0):
+    """A ``std_msgs/Header`` stamped ``t_s`` in ``frame`` (ROS 1's carries ``seq`` too)."""
     H = store.types["std_msgs/msg/Header"]
     return H(seq=seq, stamp=ros_time(store, t_s), frame_id=frame) if ros1 else H(stamp=ros_time(store, t_s), frame_id=frame)
 
 
-def _pose(store, p, q):
+def pose_msg(store, p, q):
+    """A ``geometry_msgs/Pose`` of position ``p`` (3,) and xyzw quaternion ``q`` (4,)."""
     T = store.types
     return T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=float(p[0]), y=float(p[1]), z=float(p[2])),
                                        orientation=T["geometry_msgs/msg/Quaternion"](x=float(q[0]), y=float(q[1]),
@@ -66,7 +81,7 @@ def _transform(store, header, child: str, p, q):
 
 def _odometry(store, header, child: str, p, q):
     T = store.types
-    pose = T["geometry_msgs/msg/PoseWithCovariance"](pose=_pose(store, p, q), covariance=np.zeros(36))
+    pose = T["geometry_msgs/msg/PoseWithCovariance"](pose=pose_msg(store, p, q), covariance=np.zeros(36))
     zero = T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
     twist = T["geometry_msgs/msg/TwistWithCovariance"](twist=T["geometry_msgs/msg/Twist"](linear=zero, angular=zero),
                                                        covariance=np.zeros(36))
@@ -88,20 +103,20 @@ def _take_messages(store, ros1: bool, take: Take, style: str, frame: str, t0_s: 
     out = []
     for k, (t, seen) in enumerate(_frames(take)):
         ns = int(round((t0_s + t) * 1e9))
-        hdr = _header(store, ros1, t0_s + t, frame, k)
+        hdr = header_msg(store, t0_s + t, frame, ros1, k)
         if style == "tf":
             parent = tf_parent or frame
-            trs = [_transform(store, _header(store, ros1, t0_s + t, parent, k), n, p, q) for n, p, q in seen]
+            trs = [_transform(store, header_msg(store, t0_s + t, parent, ros1, k), n, p, q) for n, p, q in seen]
             out.append(BagMessage("/tf", TF_MESSAGE, ns, store.types[TF_MESSAGE](transforms=trs)))
         elif style == "rigidbodies":
             T = store.types
-            rbs = [T["mocap4r2_msgs/msg/RigidBody"](rigid_body_name=n, markers=[], pose=_pose(store, p, q)) for n, p, q in seen]
+            rbs = [T["mocap4r2_msgs/msg/RigidBody"](rigid_body_name=n, markers=[], pose=pose_msg(store, p, q)) for n, p, q in seen]
             out.append(BagMessage("/rigid_bodies", RIGID_BODIES, ns, T[RIGID_BODIES](header=hdr, frame_number=k,
                                                                                       rigidbodies=rbs)))
         else:
             for n, p, q in seen:
                 if style == "pose":
-                    msg = store.types[POSE_STAMPED](header=hdr, pose=_pose(store, p, q))
+                    msg = store.types[POSE_STAMPED](header=hdr, pose=pose_msg(store, p, q))
                     out.append(BagMessage(f"/vrpn/{n}/pose", POSE_STAMPED, ns, msg))
                 elif style == "transform":
                     out.append(BagMessage(f"/mocap/{n}/transform", TRANSFORM_STAMPED, ns, _transform(store, hdr, n, p, q)))
@@ -122,7 +137,7 @@ def write_take_bag(take: Take, path, style: str = "pose", storage: str = "mcap",
     parent = list(tf_static)[-1] if tf_static else None
     msgs = _take_messages(store, ros1, take, style, frame, t0_s, parent)
     if tf_static:
-        trs = [_transform(store, _header(store, ros1, t0_s, par, 0), child, pq[:3], pq[3:])
+        trs = [_transform(store, header_msg(store, t0_s, par, ros1, 0), child, pq[:3], pq[3:])
                for child, (par, pq) in tf_static.items()]
         first = msgs[0].time_ns if msgs else int(t0_s * 1e9)
         msgs.insert(0, BagMessage("/tf_static", TF_MESSAGE, first, store.types[TF_MESSAGE](transforms=trs)))
@@ -145,7 +160,7 @@ def _write(store, ros1: bool, messages: list[BagMessage], target: Path, plugin) 
             writer.write(conns[m.topic], m.time_ns, serialize(m.msg, m.msgtype))
 
 
-def write_messages(messages: Iterable[BagMessage], path, storage: str = "mcap", ros1_store=None) -> Path:
+def write_messages(messages: Iterable[BagMessage], path, storage: str = "mcap") -> Path:
     """The messages (in time order) as a bag at ``path`` (see the module for ``storage``), atomically."""
     from rosbags.rosbag2 import StoragePlugin  # noqa: PLC0415
 
@@ -153,7 +168,7 @@ def write_messages(messages: Iterable[BagMessage], path, storage: str = "mcap", 
         raise ValueError(f"storage must be one of {STORAGES}, not {storage!r}")
     path = Path(path)
     ros1 = storage == "ros1"
-    store = ros1_store if (ros1 and ros1_store is not None) else typestore(ros1)
+    store = typestore(ros1)
     messages = sorted(messages, key=lambda m: m.time_ns)
     plugin = StoragePlugin.MCAP if storage.startswith("mcap") else StoragePlugin.SQLITE3
     path.parent.mkdir(parents=True, exist_ok=True)

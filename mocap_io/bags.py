@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from mocap_io._bag_streams import Stream, bag_kind, body_name_of_topic, read_streams
-from mocap_io._common import check_args, make_track
+from mocap_io._common import check_args, make_track, quaternion_rows
 from mocap_io.errors import MocapFormatError
 from mocap_io.ros_types import MOCAP_TYPES
 from mocap_io.take import Take, TakeMetadata
@@ -61,8 +61,7 @@ def _track(path, s: Stream, up: str):
     same = np.flatnonzero(np.diff(t_ns[order]) == 0) + 1
     keep = np.ones(len(t), dtype=bool)
     keep[same] = False
-    qn = np.linalg.norm(Q, axis=1)
-    bad = np.flatnonzero(np.isfinite(qn) & np.isfinite(P).all(axis=1) & (np.abs(qn - 1.0) >= 0.01) & (qn > 1e-6))
+    qn, _, bad = quaternion_rows(Q, P)
     if len(bad):
         raise MocapFormatError(path, f"topic {s.topic}, message {int(idx[bad[0]])}: body {s.body!r}: quaternion norm "
                                      f"{float(qn[bad[0]]):.3f} is not 1")

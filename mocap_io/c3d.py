@@ -133,7 +133,7 @@ def _template(path, name: str, M: np.ndarray) -> np.ndarray:
     return T - T.mean(axis=0)
 
 
-def _fit(path, name: str, M: np.ndarray, tmpl: np.ndarray, tol: float):
+def _fit(M: np.ndarray, tmpl: np.ndarray, tol: float):
     """Per frame: the pose (positions (n, 3), xyzw (n, 4)), its RMS residual (m), and why a frame is a gap."""
     n = len(M)
     P, Q, res = np.full((n, 3), np.nan), np.full((n, 4), np.nan), np.full(n, np.nan)
@@ -181,7 +181,7 @@ def read_c3d(path, bodies: Mapping[str, list[str]] | None = None, residual_tol_m
             raise MocapFormatError(path, f"body {name!r}: {len(want)} markers; a rigid body needs 3 or more")
         M = X[:, [labels.index(m) for m in want]]
         tmpl = _template(path, name, M)
-        P, Q, res, few, off = _fit(path, name, M, tmpl, residual_tol_m)
+        P, Q, res, few, off = _fit(M, tmpl, residual_tol_m)
         out[name] = make_track(name, frames, times, P, Q, 1.0, up, np.where(np.isnan(P[:, 0]), np.nan, res))
         ok = res[np.isfinite(res)]
         notes.append(f"body {name!r}: {len(want)} markers; fit residual median {np.median(ok) * 1000 if len(ok) else float('nan'):.2f} mm, "

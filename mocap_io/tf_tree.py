@@ -8,23 +8,26 @@ root of the tree under which the most bodies hang.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from mocap_io._bag_streams import Stream, TfSamples, _stream
+from mocap_io._common import quaternion_rows
 from mocap_io.errors import MocapFormatError
 from mocap_io.ros_types import TF_MESSAGE
 
 __all__ = ["resolve_tf"]
 
 
-def _parents(path, tf: TfSamples) -> dict[str, tuple[str, bool]]:
-    """child -> (parent, dynamic); a frame with two parents is an error (TF is a tree)."""
-    out: dict[str, tuple[str, bool]] = {}
-    for (parent, child), dynamic in [(e, False) for e in tf.static] + [(e, True) for e in tf.dynamic]:
-        if child in out and out[child][0] != parent:
-            raise MocapFormatError(path, f"/tf: frame {child!r} has two parents, {out[child][0]!r} and {parent!r}")
-        out[child] = (parent, dynamic or out.get(child, ("", False))[1])
+def _parents(path, tf: TfSamples) -> dict[str, str]:
+    """child -> parent; a frame with two parents is an error (TF is a tree)."""
+    out: dict[str, str] = {}
+    for parent, child in [*tf.static, *tf.dynamic]:
+        if out.get(child, parent) != parent:
+            raise MocapFormatError(path, f"/tf: frame {child!r} has two parents, {out[child]!r} and {parent!r}")
+        out[child] = parent
     return out
 
 
@@ -35,28 +38,28 @@ def _chain(parents: dict, child: str, fixed: str) -> list[tuple[str, str]] | Non
         if f not in parents or f in seen:
             return None
         seen.add(f)
-        edges.append((parents[f][0], f))
-        f = parents[f][0]
+        edges.append((parents[f], f))
+        f = parents[f]
     return edges[::-1]
 
 
 def _fixed_frame(path, parents: dict, bodies: list[str], frame: str | None) -> str:
-    frames = set(parents) | {p for p, _ in parents.values()}
+    frames = set(parents) | set(parents.values())
     if frame is not None:
         frame = frame.strip("/")
         if frame not in frames:
             raise MocapFormatError(path, f"frame {frame!r} is not in /tf (frames: {', '.join(sorted(frames))})")
         return frame
     roots = sorted(frames - set(parents))
+    if not roots:
+        raise MocapFormatError(path, f"/tf: the frames {', '.join(sorted(frames))} form a loop: no root to resolve to")
     return max(roots, key=lambda r: sum(_chain(parents, b, r) is not None for b in bodies))
 
 
 def _rotations(path, q: np.ndarray, what: str, index: np.ndarray | None = None) -> tuple[Rotation, np.ndarray]:
     """Rotations of xyzw quaternions (n, 4), and which rows hold one: a blank (NaN) or zero quaternion is
     an occluded sample; one whose norm is not 1 is an error naming the message."""
-    n = np.linalg.norm(q, axis=1)
-    ok = np.isfinite(n) & (n > 1e-6)
-    bad = np.flatnonzero(ok & (np.abs(n - 1.0) >= 0.01))
+    n, ok, bad = quaternion_rows(q)
     if len(bad):
         at = f", message {int(index[bad[0]])}" if index is not None else ""
         raise MocapFormatError(path, f"/tf{at}: {what}: quaternion norm {float(n[bad[0]]):.3f} is not 1")
@@ -98,11 +101,11 @@ def _body(path, tf: TfSamples, parents: dict, body: str, fixed: str) -> Stream |
     chain = _chain(parents, body, fixed)
     if chain is None:
         return None
-    own = tf.dynamic[(parents[body][0], body)]
+    own = tf.dynamic[(parents[body], body)]
     t_ns = np.asarray(own.stamps, dtype=np.int64)
     P, R = np.zeros((len(t_ns), 3)), Rotation.identity(len(t_ns))
     for edge in chain:  # T_fixed_body = T_fixed_a @ T_a_b @ ... @ T_y_body
-        if edge == (parents[body][0], body):
+        if edge == (parents[body], body):
             pq = np.asarray(own.pq, dtype=float).reshape(-1, 7)
             Re, ok = _rotations(path, pq[:, 3:], f"{edge[0]} -> {body}", np.asarray(own.index))
             Pe = np.where(ok[:, None], pq[:, :3], np.nan)
@@ -111,8 +114,7 @@ def _body(path, tf: TfSamples, parents: dict, body: str, fixed: str) -> Stream |
         P, R = P + R.apply(Pe), R * Re
     Q = R.as_quat()
     Q[~np.isfinite(P).all(axis=1)] = np.nan
-    s = _stream("/tf", TF_MESSAGE, body, fixed, own)
-    return Stream(s.topic, s.msgtype, body, fixed, s.stamps_ns, s.bag_ns, s.index, s.frames, P, Q)
+    return dataclasses.replace(_stream("/tf", TF_MESSAGE, body, fixed, own), P=P, Q=Q)
 
 
 def resolve_tf(path, tf: TfSamples, frame: str | None, notes: list[str]) -> list[Stream]:

@@ -11,8 +11,7 @@ import numpy as np
 
 from mocap_io._common import (UNIT_SCALE, check_args, drop_repeats, frame_jumps, frame_numbers, make_track, markers_to_world,
                       no_rows, rate_hz, unique_names, unit_from_label)
-from mocap_io._source import line_start_count
-from mocap_io._table import Source, read_numeric
+from mocap_io._table import Source, line_starts, read_numeric
 from mocap_io.errors import MocapFormatError
 from mocap_io.take import Take, TakeMetadata
 from mocap_io.transforms import rotvec_to_matrix
@@ -31,10 +30,11 @@ _ANGLE_UNITS = {"deg": "deg", "degrees": "deg", "\u00b0": "deg", "rad": "rad", "
 def _sections(src: Source) -> list[tuple[str, int, int, int]]:
     """(name, 1-based row, byte offset, end byte offset) of each section line."""
     found = [(m.group(1).decode(), m.start()) for m in _SECTION_LINE.finditer(src.raw)]
+    starts = line_starts(np.frombuffer(src.raw, dtype=np.uint8)) if found else np.zeros(0)
     out = []
     for k, (name, off) in enumerate(found):
         end = found[k + 1][1] if k + 1 < len(found) else len(src.raw)
-        out.append((name, line_start_count(src.raw, off), off, end))
+        out.append((name, int(np.searchsorted(starts, off, side="right")), off, end))
     return out
 
 

@@ -20,7 +20,7 @@ import pandas as pd
 import yaml
 
 from mocap_io.atomic import atomic_write_text
-from mocap_io.bag_writer import BagMessage, ros_time, write_messages
+from mocap_io.bag_writer import BagMessage, header_msg, pose_msg, ros_duration, sec_nanosec, write_messages
 from mocap_io.ros_types import POSE_STAMPED, typestore
 from mocap_io.transforms import matrix_to_quat
 from pipeline.core.errors import InputError
@@ -54,38 +54,27 @@ def read_trajectory_csv(path: Path) -> tuple[list[str], np.ndarray, np.ndarray, 
     return names, c(X[:, 0]), c(X[:, 1:1 + n]), c(X[:, 1 + n:1 + 2 * n]), c(X[:, 1 + 2 * n:])
 
 
-def _duration(store, t: float):
-    ns = int(round(float(t) * 1e9))
-    return store.types["builtin_interfaces/msg/Duration"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
 def _trajectory_msg(store, names, t, q, qd, qdd):
     T = store.types
     c = np.ascontiguousarray
     pts = [T["trajectory_msgs/msg/JointTrajectoryPoint"](positions=c(q[k]), velocities=c(qd[k]), accelerations=c(qdd[k]),
-                                                         effort=np.zeros(0), time_from_start=_duration(store, t[k]))
+                                                         effort=np.zeros(0), time_from_start=ros_duration(store, t[k]))
            for k in range(len(t))]
-    header = T["std_msgs/msg/Header"](stamp=ros_time(store, 0.0), frame_id="")
-    return T["trajectory_msgs/msg/JointTrajectory"](header=header, joint_names=list(names), points=pts)
+    return T["trajectory_msgs/msg/JointTrajectory"](header=header_msg(store, 0.0, ""), joint_names=list(names),
+                                                    points=pts)
 
 
 def _pose_msgs(store, topic: str, times, poses) -> list[BagMessage]:
-    T = store.types
-    out = []
-    for t, P in zip(times, poses):
-        q = matrix_to_quat(P[:3, :3])
-        pose = T["geometry_msgs/msg/Pose"](
-            position=T["geometry_msgs/msg/Point"](x=float(P[0, 3]), y=float(P[1, 3]), z=float(P[2, 3])),
-            orientation=T["geometry_msgs/msg/Quaternion"](x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])))
-        header = T["std_msgs/msg/Header"](stamp=ros_time(store, t), frame_id="world")
-        out.append(BagMessage(topic, POSE_STAMPED, int(round(t * 1e9)), T[POSE_STAMPED](header=header, pose=pose)))
-    return out
+    stamped = store.types[POSE_STAMPED]
+    return [BagMessage(topic, POSE_STAMPED, int(round(t * 1e9)),
+                       stamped(header=header_msg(store, t, "world"), pose=pose_msg(store, P[:3, 3], matrix_to_quat(P[:3, :3]))))
+            for t, P in zip(times, poses)]
 
 
 def _joint_states(store, names, times, q, qd) -> list[BagMessage]:
     T = store.types
     return [BagMessage(TOPICS["joint_states"], "sensor_msgs/msg/JointState", int(round(t * 1e9)),
-                       T["sensor_msgs/msg/JointState"](header=T["std_msgs/msg/Header"](stamp=ros_time(store, t), frame_id=""),
+                       T["sensor_msgs/msg/JointState"](header=header_msg(store, t, ""),
                                                        name=list(names), position=np.ascontiguousarray(q[k], dtype=float),
                                                        velocity=np.ascontiguousarray(qd[k], dtype=float), effort=np.zeros(0)))
             for k, t in enumerate(times)]
@@ -93,8 +82,7 @@ def _joint_states(store, names, times, q, qd) -> list[BagMessage]:
 
 def _goal_yaml(names, t, q, qd, qdd) -> str:
     def stamp(x):
-        ns = int(round(float(x) * 1e9))
-        return {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
+        return dict(zip(("sec", "nanosec"), sec_nanosec(x)))
 
     points = [{"positions": q[k].tolist(), "velocities": qd[k].tolist(), "accelerations": qdd[k].tolist(),
                "effort": [], "time_from_start": stamp(t[k])} for k in range(len(t))]

@@ -157,3 +157,23 @@ def test_bad_arguments_name_what_is_wrong(take, tmp_path):
     empty = write_messages([], tmp_path / "empty.mcap")
     r = _cli("info", empty)
     assert r.returncode == 2 and "no rigid-body stream" in r.stderr
+
+
+def test_tf_frames_in_a_loop_are_one_error_line(tmp_path):
+    from mocap_io.bag_writer import header_msg, pose_msg
+    from mocap_io.ros_types import TF_MESSAGE, TRANSFORM_STAMPED
+
+    store = typestore(False)
+    T = store.types
+
+    def tr(parent, child, t):
+        p = pose_msg(store, (0.1, 0, 0), (0, 0, 0, 1))
+        v = T["geometry_msgs/msg/Vector3"](x=p.position.x, y=p.position.y, z=p.position.z)
+        return T[TRANSFORM_STAMPED](header=header_msg(store, t, parent), child_frame_id=child,
+                                    transform=T["geometry_msgs/msg/Transform"](translation=v, rotation=p.orientation))
+
+    msgs = [BagMessage("/tf", TF_MESSAGE, 10**9 + k * 10**7,
+                       T[TF_MESSAGE](transforms=[tr("a", "b", 1 + k * 0.01), tr("b", "a", 1 + k * 0.01)]))
+            for k in range(5)]
+    r = _cli("info", write_messages(msgs, tmp_path / "loop.mcap"))
+    assert r.returncode == 2 and "form a loop" in r.stderr and "Traceback" not in r.stderr, r.stderr
