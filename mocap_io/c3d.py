@@ -117,6 +117,13 @@ def _markers(path, f: _File, scale: float) -> np.ndarray:
     return X
 
 
+def _spread(A: np.ndarray) -> bool:
+    """Do the points ``A`` (k, 3) fix a rotation: not all (nearly) on one line? On a line, the turn about it
+    is free, and a fit would report any."""
+    s = np.linalg.svd(A - A.mean(axis=0), compute_uv=False)
+    return len(s) > 1 and s[1] > 0.01 * s[0]
+
+
 def _template(path, name: str, M: np.ndarray) -> np.ndarray:
     """The body's marker layout (k, 3) about its centroid (see the module)."""
     full = np.flatnonzero(np.isfinite(M).all(axis=(1, 2)))
@@ -124,6 +131,9 @@ def _template(path, name: str, M: np.ndarray) -> np.ndarray:
         most = int(np.isfinite(M).all(axis=2).sum(axis=1).max()) if len(M) else 0
         raise MocapFormatError(path, f"body {name!r}: no frame sees all its {M.shape[1]} markers (at most {most} at once)")
     ref = M[full[0]] - M[full[0]].mean(axis=0)
+    if not _spread(ref):
+        raise MocapFormatError(path, f"body {name!r}: its markers lie on one line, which leaves the turn about it "
+                                     f"free: a rigid body needs 3 markers off one line")
     fitted = []
     for i in full[:: max(1, len(full) // 500)]:  # at most ~500 frames for the median
         X = M[i] - M[i].mean(axis=0)
@@ -134,13 +144,17 @@ def _template(path, name: str, M: np.ndarray) -> np.ndarray:
 
 
 def _fit(M: np.ndarray, tmpl: np.ndarray, tol: float):
-    """Per frame: the pose (positions (n, 3), xyzw (n, 4)), its RMS residual (m), and why a frame is a gap."""
+    """Per frame: the pose (positions (n, 3), xyzw (n, 4)), its RMS residual (m), and why a frame is a gap:
+    fewer than 3 of the body's markers seen, or only markers on one line of the template."""
     n = len(M)
     P, Q, res = np.full((n, 3), np.nan), np.full((n, 4), np.nan), np.full(n, np.nan)
     seen = np.isfinite(M).all(axis=2)
     few = seen.sum(axis=1) < 3
     for i in np.flatnonzero(~few):
         s = seen[i]
+        if not _spread(tmpl[s]):
+            few[i] = True
+            continue
         A, B = tmpl[s], M[i][s]
         ca, cb = A.mean(axis=0), B.mean(axis=0)
         R, _ = Rotation.align_vectors(B - cb, A - ca)
@@ -186,7 +200,7 @@ def read_c3d(path, bodies: Mapping[str, list[str]] | None = None, residual_tol_m
         ok = res[np.isfinite(res)]
         notes.append(f"body {name!r}: {len(want)} markers; fit residual median {np.median(ok) * 1000 if len(ok) else float('nan'):.2f} mm, "
                      f"max {ok.max() * 1000 if len(ok) else float('nan'):.2f} mm; {int(few.sum())} frames with fewer than "
-                     f"3 markers, {int(off.sum())} over the {residual_tol_m * 1000:g} mm tolerance")
+                     f"3 markers off one line, {int(off.sum())} over the {residual_tol_m * 1000:g} mm tolerance")
     for k, lb in enumerate(labels):
         markers[lb] = X[:, k] @ Ru.T
     md = TakeMetadata(format="c3d", capture_rate_hz=rate, export_rate_hz=rate, units=u, units_source="POINT:UNITS",

@@ -102,3 +102,18 @@ def test_bad_files_are_one_error_line(take, tmp_path):
         r = _cli("convert", g, "--out", tmp_path / "o.csv")
         assert r.returncode in (0, 2) and "Traceback" not in r.stderr, r.stderr
     assert not (tmp_path / "o.csv").exists()
+
+
+def test_markers_on_one_line_fix_no_rotation(take, tmp_path):
+    """A body whose markers lie on one line is refused (the turn about the line is free; scipy's fit would
+    warn and return any); a frame that sees only markers on one line of a good template is a gap."""
+    T = take.body("lug_nut").poses()
+    line = [[0.02, 0, 0], [0.04, 0, 0], [0.06, 0, 0]]
+    m = {f"rod:M{k}": T[:, :3, :3] @ np.array(v) + T[:, :3, 3] for k, v in enumerate(line)}
+    r = _cli("info", write_c3d(m, tmp_path / "line.c3d", 120.0))
+    assert r.returncode == 2 and "lie on one line" in r.stderr and "Warning" not in r.stderr, r.stderr
+    m["rod:M3"] = T[:, :3, :3] @ np.array([0.0, 0.03, 0.01]) + T[:, :3, 3]
+    m["rod:M3"][200:210] = np.nan
+    tr = read_c3d(write_c3d(m, tmp_path / "ok.c3d", 120.0)).body("rod")
+    v = take.body("lug_nut").valid
+    assert not tr.valid[200:210].any() and np.array_equal(tr.valid[:200], v[:200])
