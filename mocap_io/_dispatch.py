@@ -1,6 +1,7 @@
 """Reading any export: the format detected from the content, then its reader."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from mocap_io._table import Source
@@ -16,17 +17,32 @@ from mocap_io.vicon import VICON_SECTIONS, read_vicon
 
 __all__ = ["read", "detect_format", "FORMATS"]
 
+_BINARY_SUFFIXES = {".bag": "a ROS 1 bag", ".db3": "a ROS 2 bag (sqlite3)", ".mcap": "a ROS 2 bag (mcap)",
+                    ".c3d": "a C3D file"}
 FORMATS = ("motive", "vicon", "qualisys", "ros1", "ros2", "tum", "rosbag", "c3d")
 _DEFAULT_UP = {"motive": "y", "vicon": "z", "qualisys": "z", "ros1": "z", "ros2": "z", "tum": "z", "rosbag": "z",
                "c3d": "z"}
 
 
 def detect_format(path) -> str:
-    """The export format, from the file's first bytes and lines (not its name)."""
+    """The export format, from the file's first bytes and lines (not its name). A readable file named like a
+    bag or a C3D file that is neither, nor a text export, is refused as not what its name claims."""
     if bag_kind(path) is not None:
         return "rosbag"
     if is_c3d(path):
         return "c3d"
+    try:
+        return _text_format(path)
+    except MocapFormatError:
+        claimed = _BINARY_SUFFIXES.get(Path(path).suffix.lower())
+        if claimed is None or not (Path(path).is_file() and os.access(path, os.R_OK)):
+            raise
+        raise MocapFormatError(path, f"not {claimed} (its first bytes are no such header), nor a text "
+                                     "mocap export") from None
+
+
+def _text_format(path) -> str:
+    """The text export format of ``path``, from its first lines."""
     src = Source.open(path)
     path = src.path
     lines = [line for _, line in src.head_lines(50) if line.strip()]
@@ -58,7 +74,8 @@ def detect_format(path) -> str:
         except ValueError:
             pass
     raise MocapFormatError(path, "unknown mocap format (supported: OptiTrack Motive CSV, Vicon Nexus CSV, Qualisys "
-                                 "6D TSV, ROS1 'rostopic echo -p' CSV, ROS2 'topic echo --csv', TUM)", row=1)
+                                 "6D TSV, ROS1 'rostopic echo -p' CSV, ROS2 'topic echo --csv', TUM; ROS 1 and "
+                                 "ROS 2 bags; C3D)", row=1)
 
 
 def read(path, format: str = "auto", up: str | None = None, units: str | None = None, markers: bool = True,

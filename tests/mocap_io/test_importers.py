@@ -1,4 +1,5 @@
 """Every real export in tests/data imports correctly; values checked by hand against the raw rows."""
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -215,6 +216,27 @@ def test_cli_no_rigid_body_and_not_mocap(tmp_path):
     r = _cli("convert", junk, "--out", out)
     assert r.returncode == 2 and "unknown mocap format" in r.stderr and str(junk) in r.stderr
 
+
+
+@pytest.mark.parametrize("name, claimed, data", [
+    ("trial.c3d", "not a C3D file", bytes(range(256)) * 2),
+    ("run.bag", "not a ROS 1 bag", b"time,x,y\n1,2,3\n"),
+    ("run.MCAP", "not a ROS 2 bag (mcap)", b"\x89MCAX" + bytes(64)),
+    ("run.db3", "not a ROS 2 bag (sqlite3)", b""),
+])
+def test_file_named_like_a_binary_format_that_is_not_it(tmp_path, name, claimed, data):
+    f = tmp_path / name
+    f.write_bytes(data)
+    with pytest.raises(MocapFormatError, match=re.escape(claimed)) as e:
+        detect_format(f)
+    assert e.value.path == str(f)
+
+
+def test_unknown_text_lists_the_binary_formats_too(tmp_path):
+    f = tmp_path / "take.txt"
+    f.write_text("hello\n")
+    with pytest.raises(MocapFormatError, match="ROS 1 and ROS 2 bags; C3D"):
+        detect_format(f)
 
 def test_cli_help_is_for_newcomers():
     r = _cli("--help")
