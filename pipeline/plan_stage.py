@@ -22,19 +22,22 @@ from tasks import build_scene
 from tasks.reach import start_goal_configurations, why_unreachable
 from tasks.clearance import MIN_CLEARANCE_M, settle_free, tightest_clearance
 from tasks.scene import object_radius
+from pipeline.core.pose_scope import PoseScope, as_pose_scope, tilt_tsr
 from pipeline.core.processes import helper_context
 from pipeline.core.errors import PipelineError, PlanningError
 from pipeline.learning.learn import LearnedConstraints
 from pipeline.planning import CBiRRTConfig, PlanningProblem, PlanResult, PlanStatus
 from pipeline.planning.api import Method, as_method, is_applicable, not_applicable, plan, validated
 
-__all__ = ["TaskPlan", "problem_for_task", "tilt_requirement", "plan_task", "race", "RACE_ENTRANTS",
+__all__ = ["TaskPlan", "problem_for_task", "orientation_constraints", "tilt_requirement", "plan_task", "race", "RACE_ENTRANTS",
            "plan_summary", "write_plan"]
 
 log = logging.getLogger(__name__)
 
-#: the race's entrants: the paper's method and the conventional planner it falls back on
-RACE_ENTRANTS = (Method.CBIRRT_GUIDING_POSE, Method.CBIRRT)
+#: the race's entrants: the paper's method; the guiding constraints without the pose constraint (planner 3:
+#: fast where only the pose constraint is spurious, a wheel set down turned); and the conventional planner
+#: (planner 1), probabilistically complete where the learned constraints are wrong altogether
+RACE_ENTRANTS = (Method.CBIRRT_GUIDING_POSE, Method.CBIRRT_GUIDING, Method.CBIRRT)
 
 
 @dataclass(frozen=True)
@@ -122,21 +125,23 @@ def _ik_functions(task, robot, checker):
 
 def problem_for_task(task, scene, learned: LearnedConstraints | None, rng: np.random.Generator,
                      n_goals: int = 3, q_start: np.ndarray | None = None, q_goals=None,
-                     refuse_pose_violation: bool = True) -> PlanningProblem:
+                     refuse_pose_violation: bool = True, pose_scope: PoseScope | str | None = None) -> PlanningProblem:
     """Start configuration (the most comfortable collision-free IK solution of the start pose), several
     goal configurations, the world-frame pose constraint and guiding TSRs (placed through the task's
     reference frame), IK and goal sampling for the planners, and the task's hard requirement. ``scene``
     must have been built ``with_robot=True``. ``q_start``/``q_goals`` override the IK (e.g. to give
     parallel planners the same problem). A start or goal outside the pose constraint raises, or with
-    ``refuse_pose_violation=False`` is kept in ``pose_violation`` for the planners that do not keep it."""
+    ``refuse_pose_violation=False`` is kept in ``pose_violation`` for the planners that do not keep it.
+    ``pose_scope`` (default: the task file's) says where the pose constraint holds
+    (:mod:`pipeline.core.pose_scope`)."""
     robot, checker = scene.robot, scene.checker
     task = settled_task(task, scene)
     q_start, q_goals = _start_and_goals(task, scene, rng, n_goals, q_start, q_goals)
-    cons, guiding, demo, violation = (), (), (), ""
+    cons, outside, guiding, demo, violation = (), None, (), (), ""
     if learned is not None:
-        cons = (learned.pose_constraint_world,)
+        cons, outside = orientation_constraints(task, learned, pose_scope)
         guiding, violation = _reach_ends(task, tuple(None if t is None else t.in_frame(task.T_world_ref)
-                                                     for _, t in learned.guiding_ref), cons)
+                                                     for _, t in learned.guiding_ref), cons, outside)
         if violation and refuse_pose_violation:
             raise PlanningError(violation)
         demo = tuple(np.einsum("ij,njk->nik", task.T_world_ref, learned.T_ref_obj[s:e])
@@ -148,25 +153,33 @@ def problem_for_task(task, scene, learned: LearnedConstraints | None, rng: np.ra
                            T_tool_object=task.T_tool_object, object_radius_m=object_radius(task),
                            clearance_m=planning_clearance_m(task, scene, learned), constraints=cons, guiding=guiding,
                            guiding_poses=demo, ik=ik, sample_goal=sample_goal, requirement=req, name=task.name,
-                           pose_violation=violation)
+                           pose_violation=violation, outside_constraints=outside)
 
 
-def _reach_ends(task, guiding: tuple, cons: tuple) -> tuple[tuple, str]:
+def orientation_constraints(task, learned: LearnedConstraints, pose_scope=None) -> tuple[tuple, tuple | None]:
+    """The problem's ``constraints`` and ``outside_constraints`` under ``pose_scope`` (default: the task
+    file's): the learned pose constraint where the scope keeps it, and the task's tilt limit
+    (:func:`~pipeline.core.pose_scope.tilt_tsr`) where it does not."""
+    scope = as_pose_scope(task.pose_scope if pose_scope is None else pose_scope)
+    tilt = (tilt_tsr(task.tilt_limit_deg),) if task.tilt_limit_deg is not None else ()
+    if scope is PoseScope.OFF:
+        return tilt, None
+    return (learned.pose_constraint_world,), (tilt if scope is PoseScope.PASSAGE else None)
+
+
+def _reach_ends(task, guiding: tuple, cons: tuple, outside: tuple | None = None) -> tuple[tuple, str]:
     """The guiding chain with its first TSR widened to hold the task's start and its last to hold the
     goal, when they lie outside (a nut the demonstration left seated at another angle about its stud) but
     within the pose constraint; and why no path can keep the pose constraint, naming the dimension and the
-    distance, when the start or the goal violates it ("" otherwise)."""
+    distance, when the start or the goal violates it ("" otherwise). An end in a free segment keeps
+    ``outside`` instead, when given (the ``passage`` scope)."""
     ends = [(0, "start", task.T_world_start), (len(guiding) - 1, "goal", task.T_world_goal)]
     out = list(guiding)
     for k, what, T in ends:
-        for c in cons:
-            d = c.displacement(T)
-            if np.linalg.norm(d) > POSE_TOL:
-                j = int(np.argmax(np.abs(d)))
-                return guiding, (f"{task.name}: the {what} pose violates the learned pose constraint by "
-                                 f"{_dim_amount(j, d[j])} ({DIMS[j]}): no path can keep the constraint there; give the "
-                                 f"{what} an orientation the demonstration held, or plan with --method race (the "
-                                 f"conventional entrant does not keep it)")
+        free_end = outside is not None and (not guiding or guiding[k] is None)
+        why = _violation(task, what, T, outside if free_end else cons)
+        if why:
+            return guiding, why
         g = out[k] if out else None
         if g is None:
             continue
@@ -185,6 +198,31 @@ POSE_TOL = PlanningProblem.__dataclass_fields__["constraint_tol"].default
 DIMS = ("x", "y", "z", "roll", "pitch", "yaw")
 
 
+def _violation(task, what: str, T_world_obj: np.ndarray, cons: tuple) -> str:
+    """Why the object at ``what`` (the start or the goal) cannot keep ``cons``, with the options, or ""."""
+    for c in cons:
+        d = c.displacement(T_world_obj)
+        if np.linalg.norm(d) <= POSE_TOL:
+            continue
+        j = int(np.argmax(np.abs(d)))
+        amount = f"{_dim_amount(j, d[j])} ({DIMS[j]})"
+        if _is_tilt(task, c):
+            return (f"{task.name}: the {what} pose tilts the {task.moving.name} past the task's "
+                    f"{task.tilt_limit_deg:g} deg limit ([task] tilt_limit_deg) by {amount}: give the {what} an "
+                    "upright orientation")
+        return (f"{task.name}: the {what} pose violates the learned pose constraint by {amount}: no path can keep "
+                f"the constraint there. Give the {what} an orientation the demonstration held, or choose where the "
+                "constraint holds: --pose-constraint passage (only in the passage) or off (nowhere), also "
+                "[learning] pose_constraint in the task file; or plan with --method race (its conventional "
+                "entrant does not keep it)")
+    return ""
+
+
+def _is_tilt(task, c) -> bool:
+    """Is ``c`` the task's tilt limit (not the learned pose constraint)?"""
+    return task.tilt_limit_deg is not None and np.array_equal(c.Bw, tilt_tsr(task.tilt_limit_deg).Bw)
+
+
 def _dim_amount(j: int, v: float) -> str:
     return f"{abs(v) * 1000:.2f} mm" if j < 3 else f"{np.degrees(abs(v)):.2f} deg"
 
@@ -201,12 +239,14 @@ def planning_clearance_m(task, scene, learned: LearnedConstraints | None) -> flo
 
 def plan_task(task, learned: LearnedConstraints | None, method: str | Method = Method.CBIRRT_GUIDING_POSE,
               cfg: CBiRRTConfig = CBiRRTConfig(), seed: int = 0, q_start=None, q_goals=None,
-              client: int | None = None, scene=None) -> TaskPlan:
+              client: int | None = None, scene=None, pose_scope: PoseScope | str | None = None) -> TaskPlan:
     """The plan stage. Builds the scene (in ``client``, or a new DIRECT client that is closed afterwards;
     or reuses the prebuilt ``scene`` of this task, as benchmark workers do), the problem from one
     generator seeded with ``seed``, and plans with ``method`` (the race included); the path is validated.
-    The returned problem's checker is usable while the scene's client stays connected."""
+    The returned problem's checker is usable while the scene's client stays connected. ``pose_scope``:
+    where the pose constraint holds (default: the task file's ``[learning] pose_constraint``)."""
     method = as_method(method)
+    scope = as_pose_scope(task.pose_scope if pose_scope is None else pose_scope, "--pose-constraint")
     own = client is None and scene is None
     c = pb.connect(pb.DIRECT) if own else client
     try:
@@ -215,10 +255,11 @@ def plan_task(task, learned: LearnedConstraints | None, method: str | Method = M
             scene = build_scene(task, c, with_robot=True)
         rng = np.random.default_rng(seed)
         prob = problem_for_task(task, scene, learned, rng, q_start=q_start, q_goals=q_goals,
-                                refuse_pose_violation=method is Method.CBIRRT_GUIDING_POSE)
+                                refuse_pose_violation=method is Method.CBIRRT_GUIDING_POSE, pose_scope=scope)
         setup_s = time.perf_counter() - t0
         if method is Method.RACE:
-            res = race(task, learned, prob, rng, cfg) if is_applicable(prob, method) else not_applicable(method)
+            res = (race(task, learned, prob, rng, cfg, pose_scope=scope) if is_applicable(prob, method)
+                   else not_applicable(method))
             res = validated(prob, dataclasses.replace(res, method=method))
         else:
             res = plan(prob, method, cfg, rng)
@@ -229,38 +270,40 @@ def plan_task(task, learned: LearnedConstraints | None, method: str | Method = M
 
 
 def _entrant(task, learned, method: Method, cfg: CBiRRTConfig, seed: int, q_start, q_goals,
-             out) -> None:
+             out, pose_scope=None) -> None:
     """One entrant of the race, in its own process: plans the task and reports (method, status, path,
-    time, reason, stats) on ``out``."""
+    time, reason, stats, which edges keep each of the problem's constraints) on ``out``."""
     try:
-        res = plan_task(task, learned, method, cfg, seed, q_start=q_start, q_goals=q_goals).result
+        tp = plan_task(task, learned, method, cfg, seed, q_start=q_start, q_goals=q_goals, pose_scope=pose_scope)
+        res, cons = tp.result, tuple(tp.problem.constraints)
+        kept = [[any(c is p for c in e) for p in cons] for e in (res.edge_constraints or ())]
         out.put((method, res.status, None if res.path is None else res.path.tolist(), res.time_s, res.reason,
-                 res.stats))
+                 res.stats, kept))
     except PipelineError as e:  # a reason for the user (a goal outside the pose constraint)
-        out.put((method, PlanStatus.FAILURE, None, 0.0, str(e), {}))
+        out.put((method, PlanStatus.FAILURE, None, 0.0, str(e), {}, []))
     except Exception as e:  # noqa: BLE001 - report any failure of the child to the parent
-        out.put((method, PlanStatus.FAILURE, None, 0.0, f"{type(e).__name__}: {e}", {}))
+        out.put((method, PlanStatus.FAILURE, None, 0.0, f"{type(e).__name__}: {e}", {}, []))
 
 
 def _first_success(procs, out, deadline: float):
-    """(winner, reasons): the first successful entrant's (method, path, time, stats), or None and every
-    entrant's reason."""
+    """(winner, reasons): the first successful entrant's (method, path, time, stats, kept constraints), or
+    None and every entrant's reason."""
     reasons = {}
     while len(reasons) < len(procs) and time.perf_counter() < deadline:
         try:
-            method, status, path, t, reason, stats = out.get(timeout=0.5)
+            method, status, path, t, reason, stats, kept = out.get(timeout=0.5)
         except queue.Empty:
             if not any(p.is_alive() for p in procs) and out.empty():
                 break
             continue
         if status == PlanStatus.SUCCESS:
-            return (method, np.array(path), t, stats), reasons
+            return (method, np.array(path), t, stats, kept), reasons
         reasons[method] = reason
     return None, reasons
 
 
 def race(task, learned: LearnedConstraints | None, problem: PlanningProblem, rng: np.random.Generator,
-         cfg: CBiRRTConfig = CBiRRTConfig(), entrants=RACE_ENTRANTS) -> PlanResult:
+         cfg: CBiRRTConfig = CBiRRTConfig(), entrants=RACE_ENTRANTS, pose_scope=None) -> PlanResult:
     """The paper's Section 6 suggestion: run the guided planner and a conventional one in parallel and keep
     the first valid path. The learned constraints may exclude every solution (a wrong demonstration); the
     conventional planner is probabilistically complete, the guided one fast: together, both.
@@ -275,7 +318,7 @@ def race(task, learned: LearnedConstraints | None, problem: PlanningProblem, rng
     seeds = rng.integers(0, 2**31 - 1, len(entrants))
     procs = [ctx.Process(target=_entrant, daemon=True,
                          args=(task, learned, m, cfg, int(s),
-                               problem.q_start.tolist(), [g.tolist() for g in problem.q_goals], out))
+                               problem.q_start.tolist(), [g.tolist() for g in problem.q_goals], out, pose_scope))
              for m, s in zip(entrants, seeds)]
     for p in procs:
         p.start()
@@ -292,14 +335,17 @@ def race(task, learned: LearnedConstraints | None, problem: PlanningProblem, rng
     if winner is None:
         why = "; ".join(f"{m}: {r}" for m, r in reasons.items()) or "no entrant reported"
         return PlanResult(PlanStatus.FAILURE, None, dt, {"entrants": names}, f"every entrant failed ({why})")
-    method, path, t, stats = winner
+    method, path, t, stats, kept = winner
     # the winner validated its path under its own chain in its process; the parent re-validates it under
-    # the pose constraint where the winner kept it (every entrant keeps it where the task requires it)
-    cons = tuple(problem.constraints) if method == Method.CBIRRT_GUIDING_POSE else ()
+    # the orientation constraints on the edges where the winner kept them (the same problem's, by position)
+    cons = tuple(problem.constraints)
+    edge_cons = tuple(tuple(c for c, k in zip(cons, ks) if k) for ks in kept)
+    if len(edge_cons) != len(path) - 1:
+        edge_cons = tuple([()] * (len(path) - 1))
     others = {str(m): reasons.get(m, f"stopped when {method} won") for m in entrants if m != method}
     return PlanResult(PlanStatus.SUCCESS, path, dt, {"winner": str(method), "winner_time_s": t, "entrants": names,
                                                      "others": others, "winner_stats": stats},
-                      edge_constraints=tuple([cons] * (len(path) - 1)))
+                      edge_constraints=edge_cons)
 
 
 def plan_summary(task_name: str, res: PlanResult) -> str:

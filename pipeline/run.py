@@ -23,7 +23,7 @@ from pipeline.core.errors import PipelineError, StageError
 from pipeline.execution import ExecConfig, ExecutionMetrics, execute
 from pipeline.outputs.html_report import write_run_page
 from pipeline.plan_stage import plan_task
-from pipeline.planning import CBiRRTConfig, Method, PlanStatus, object_pose, uses_pose_constraint, validate_path
+from pipeline.planning import CBiRRTConfig, Method, PlanStatus, object_pose, validate_path
 from pipeline.outputs.plots import plot_ratio, plot_tsrs
 from pipeline.outputs.recording import write_recording
 from pipeline.outputs.ros2_export import export_ros2
@@ -60,6 +60,7 @@ class RunConfig:
     reference_body: str | None = None
     record: bool = False  # write run.rrd, a 3D recording for the Rerun viewer
     export_ros2: bool = False  # write trajectory.mcap and follow_joint_trajectory_goal.yaml (ROS 2)
+    pose_scope: str | None = None  # where the pose constraint holds (pipeline.core.pose_scope); None: the task file's
     # the execution world's model error: the reference body moved by (dx, dy, dz) mm and turned by
     # (roll, pitch, yaw) deg in its own frame; planning keeps the nominal model
     world_error_mm: tuple = (0.0, 0.0, 0.0)
@@ -177,7 +178,7 @@ def _plan_and_retime(task, learned, cfg: RunConfig, out: Path, rep: RunReport, c
     c = pb.connect(pb.DIRECT)
     try:
         tp = plan_task(task, learned, cfg.method, replace(CBiRRTConfig(), timeout_s=cfg.planning_timeout_s),
-                       cfg.seed, client=c)
+                       cfg.seed, client=c, pose_scope=cfg.pose_scope)
         res, prob = tp.result, tp.problem
         rep.planning = PlanningSummary(res.method, res.status, res.reason, round(res.time_s, 3), res.stats)
         if res.status is not PlanStatus.SUCCESS:
@@ -188,7 +189,7 @@ def _plan_and_retime(task, learned, cfg: RunConfig, out: Path, rep: RunReport, c
         say(f"[3/5] plan: {res.method} found a validated path of {len(res.path)} waypoints in {res.time_s:.1f} s"
             + _race_line(res))
         clock.start(RunStage.RETIME)
-        cons = tuple(prob.constraints) if uses_pose_constraint(cfg.method) else ()
+        cons = kept_on_every_edge(prob.constraints, res.edge_constraints)
 
         def corridor(q):
             idx = np.unique(np.r_[np.arange(0, len(q), 10), len(q) - 1])
@@ -210,6 +211,13 @@ def _plan_and_retime(task, learned, cfg: RunConfig, out: Path, rep: RunReport, c
     say(f"[4/5] retime: {traj.retimer}, {traj.duration_s:.1f} s trajectory, max limit ratios "
         f"v {traj.limit_ratios['velocity']:.2f} a {traj.limit_ratios['acceleration']:.2f}")
     return traj, (planned_T, planned_traj_T)
+
+
+def kept_on_every_edge(constraints, edge_constraints) -> tuple:
+    """The constraints that every edge of a path was planned with (the retimed path's corridor keeps
+    them; a path that keeps the pose constraint only in the passage, or a race won without it, has none)."""
+    edges = tuple(edge_constraints or ())
+    return tuple(c for c in constraints if edges and all(any(x is c for x in e) for e in edges))
 
 
 def _race_line(res) -> str:

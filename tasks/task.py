@@ -97,6 +97,7 @@ class Task:
     demo: DemoSpec | None
     obstacles: tuple = ()
     tilt_limit_deg: float | None = None  # a check of the execution (the cup stays upright)
+    pose_scope: str = "task"  # [learning] pose_constraint: where the pose constraint holds (pipeline.core.pose_scope)
     release_at_goal: bool = False
     learn_from: Task | None = None
     source: Path | None = None  # the task file

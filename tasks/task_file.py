@@ -13,6 +13,7 @@ import numpy as np
 
 from pipeline.core.diskcache import digest
 from pipeline.core.errors import TaskFileError
+from pipeline.core.pose_scope import POSE_SCOPES
 from pipeline.core.tables import Table, pose_table, sub_pose
 from pipeline.core.toml_io import read_toml
 from robots.robot_file import RobotFileError, resolve_robot
@@ -25,7 +26,7 @@ __all__ = ["TaskFileError", "load_task_file", "default_cameras"]
 log = logging.getLogger(__name__)
 
 _TOP = {"task", "robot", "robots", "reference", "moving", "obstacles", "grasp", "demo", "start", "goal", "camera",
-        "close_camera"}
+        "close_camera", "learning"}
 
 
 
@@ -130,6 +131,18 @@ def _demo(t: _Table | None, file: Path, stack: tuple) -> tuple[DemoSpec | None, 
     return spec, None
 
 
+def _learning(t: _Table | None, inherited: str) -> str:
+    """``[learning] pose_constraint``: where the pose constraint holds (a transfer task inherits its source's)."""
+    if t is None:
+        return inherited
+    scope = t.get("pose_constraint", str, inherited)
+    if scope not in POSE_SCOPES:
+        raise t.err("pose_constraint", f"{scope!r} is not one of {', '.join(POSE_SCOPES)} (task: the whole path, "
+                    "the paper's; passage: only in the guided segments; off: nowhere)")
+    t.done()
+    return scope
+
+
 def _grasp(t: _Table, demo: DemoSpec | None) -> tuple[np.ndarray | None, float]:
     opening = t.get("opening_m", float, required=True)
     if not 0.0 <= opening <= 0.2:
@@ -232,6 +245,7 @@ def load_task_file(path: Path | str, _stack: tuple = ()) -> Task:
         obstacles.append(ob)
         reps.append(rep)
     demo, learn_from = _demo(root.sub("demo", required=True), file, _stack + (file,))
+    pose_scope = _learning(root.sub("learning"), "task" if learn_from is None else learn_from.pose_scope)
     T_tool_object, opening = _grasp(root.sub("grasp", required=True), demo)
     placements = _placements(root, file, opening)
     robot = placements[0]
@@ -250,6 +264,6 @@ def load_task_file(path: Path | str, _stack: tuple = ()) -> Task:
     return Task(name=name, description=description, robot=robot, reference=reference, moving=moving,
                 T_world_refbody=T_world_refbody, T_refbody_ref=T_refbody_ref, T_ref_start=start, T_ref_goal=goal,
                 T_tool_object=T_tool_object, gripper_opening_m=opening, camera=camera, close_camera=close_camera,
-                demo=demo, obstacles=tuple(obstacles), tilt_limit_deg=tilt, release_at_goal=release,
+                demo=demo, obstacles=tuple(obstacles), tilt_limit_deg=tilt, pose_scope=pose_scope, release_at_goal=release,
                 learn_from=learn_from, source=file, digest=_digest(file, data, bodies, learn_from), placements=placements,
                 decomposition=tuple(r for r in reps if r is not None))

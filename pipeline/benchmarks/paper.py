@@ -51,6 +51,7 @@ class BenchmarkConfig:
     seed0: int = 0
     learn_seed: int = 0  # the seed of the one learning run per paper task
     learned_dir: str | None = None  # DIR/<paper task>/learned.json instead of learning (or the cache)
+    pose_scope: str | None = None  # where the pose constraint holds (--pose-constraint); None: each task file's
 
 
 #: ``--quick``: a first look in about 10 minutes on 2 cores (5 x 30 s of the default method per task, and one
@@ -148,13 +149,13 @@ def steal_share(a, b) -> float | None:
 
 
 def _worker_trial(task_name: str, method: str, seed: int, timeout_s: float, learned, meta: dict,
-                  robot: str = DEFAULT_ROBOT) -> dict:
+                  robot: str = DEFAULT_ROBOT, pose_scope: str | None = None) -> dict:
     """Runs on a Dask worker: one trial, with the worker's address, the machine's CPU steal share during the
     trial and the run's metadata."""
     t0 = time.perf_counter()
     c0 = cpu_times()
     try:
-        row = trial_row(task_name, method, seed, timeout_s, learned, robot)
+        row = trial_row(task_name, method, seed, timeout_s, learned, robot, pose_scope)
     except Exception as e:  # a bug or a bad scene must not take the whole benchmark down: it is a row
         row = {"task": task_name, "method": method, "seed": seed, "robot": robot, "status": "error",
                "reason": f"{type(e).__name__}: {e}", "time_s": round(time.perf_counter() - t0, 3)}
@@ -195,10 +196,9 @@ def _cluster(scheduler: str | None, workers: int | None):
     return Client(cluster), cluster
 
 
-def run_benchmark(cfg: BenchmarkConfig, out_dir: Path, scheduler: str | None = None, workers: int | None = None,
-                  extra: dict | None = None, progress=None, say=lambda s: None) -> pd.DataFrame:
-    """Run the trials of ``cfg`` that ``out_dir/trials.parquet`` does not have yet; returns all rows.
-    ``progress(done, total, row)`` after each finished trial."""
+def _checked_names(cfg: BenchmarkConfig) -> dict:
+    """{task spec: task name} of the benchmark's tasks, each checked with its robots, the methods and the
+    trial counts (a PipelineError naming the option otherwise)."""
     names = {}
     for t in cfg.tasks or TASK_NAMES:
         try:
@@ -216,10 +216,28 @@ def run_benchmark(cfg: BenchmarkConfig, out_dir: Path, scheduler: str | None = N
             raise PipelineError(f"--methods: unknown method {m!r} (known: {', '.join(METHODS)})")
     if cfg.trials < 1 or cfg.timeout_s <= 0:
         raise PipelineError(f"--trials must be >= 1 and --timeout-s > 0 (got {cfg.trials}, {cfg.timeout_s})")
+    return names
+
+
+def _refuse_other_scope(rows: list, want: set, out_dir: Path) -> None:
+    """Trials of another pose-constraint scope in ``out_dir`` are not resumed as if they were of ``want``."""
+    scopes = {r["pose_scope"] for r in rows if isinstance(r.get("pose_scope"), str)}
+    if scopes - want:
+        raise PipelineError(f"{out_dir / TRIALS_FILE}: its trials ran with --pose-constraint "
+                            f"{', '.join(sorted(scopes))}; give another --out for {', '.join(sorted(want))}")
+
+
+def run_benchmark(cfg: BenchmarkConfig, out_dir: Path, scheduler: str | None = None, workers: int | None = None,
+                  extra: dict | None = None, progress=None, say=lambda s: None) -> pd.DataFrame:
+    """Run the trials of ``cfg`` that ``out_dir/trials.parquet`` does not have yet; returns all rows.
+    ``progress(done, total, row)`` after each finished trial."""
+    names = _checked_names(cfg)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     old = read_trials(out_dir)
     rows = old.to_dict("records") if len(old) else []
+    _refuse_other_scope(rows, {resolve_task(t).pose_scope if cfg.pose_scope is None else cfg.pose_scope
+                               for t in names}, out_dir)
     done = {(r["task"], r["method"], int(r["seed"]), r["robot"]) for r in rows}
     todo = [k for k in trial_plan(cfg, extra) if (names.get(k[0], k[0]), k[1], k[2], k[3]) not in done]
     say(f"{len(done)} trials already in {out_dir / TRIALS_FILE}; {len(todo)} to run")
@@ -236,7 +254,8 @@ def run_benchmark(cfg: BenchmarkConfig, out_dir: Path, scheduler: str | None = N
         futures = []
         for t, m, s, r in todo:
             paper = resolve_task(t).learn_task.name
-            futures.append(client.submit(_worker_trial, t, m, s, cfg.timeout_s, shipped[paper], meta, r, pure=False,
+            futures.append(client.submit(_worker_trial, t, m, s, cfg.timeout_s, shipped[paper], meta, r, cfg.pose_scope,
+                                         pure=False,
                                          key=f"trial-{r}-{t}-{m}-{s}-{time.time_ns()}"))
         try:
             for k, fut in enumerate(as_completed(futures), 1):

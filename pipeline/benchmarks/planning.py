@@ -27,7 +27,8 @@ __all__ = ["trial_row", "check_cost_us", "breakdown", "breakdown_markdown", "mac
 _CACHE: dict = {}  # per worker process: task name -> (client, scene), kept between trials
 
 
-def trial_row(task_spec: str, method: str, seed: int, timeout_s: float, learned, robot: str | None = None) -> dict:
+def trial_row(task_spec: str, method: str, seed: int, timeout_s: float, learned, robot: str | None = None,
+              pose_scope: str | None = None) -> dict:
     """One planning trial (:func:`plan_task` on this process's cached scene of the task: a built-in name or
     a task file, done by ``robot``, the task's default when None) as a result row, with the raw cost of one
     collision check measured on the same problem."""
@@ -39,7 +40,8 @@ def trial_row(task_spec: str, method: str, seed: int, timeout_s: float, learned,
         c = pb.connect(pb.DIRECT)
         _CACHE[key] = (c, build_scene(task, c, with_robot=True))
     _, scene = _CACHE[key]
-    tp = plan_task(task, learned, method, replace(CBiRRTConfig(), timeout_s=timeout_s), seed=seed, scene=scene)
+    tp = plan_task(task, learned, method, replace(CBiRRTConfig(), timeout_s=timeout_s), seed=seed, scene=scene,
+                   pose_scope=pose_scope)
     res = tp.result
     c, t = res.stats.get("counts", {}), res.stats.get("times_s", {})
     return {"task": task.name, "method": method, "seed": seed, "robot": task.robot.name, "status": res.status, "reason": res.reason,
@@ -48,7 +50,8 @@ def trial_row(task_spec: str, method: str, seed: int, timeout_s: float, learned,
             "collision_checks": c.get("collision_check", 0), "check_time_s": t.get("collision_check", 0.0),
             "clearance_time_s": t.get("clearance_query", 0.0), "projection_time_s": t.get("projection", 0.0),
             "ik_time_s": t.get("ik", 0.0), "check_cost_us": check_cost_us(tp.problem),
-            "path_sha": _path_sha(res.path), "machine": machine_label()}
+            "path_sha": _path_sha(res.path), "machine": machine_label(),
+            "pose_scope": task.pose_scope if pose_scope is None else str(pose_scope)}
 
 
 def _path_sha(path) -> str:

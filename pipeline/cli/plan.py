@@ -14,6 +14,7 @@ from tasks import TASK_NAMES, resolve_task, with_demo_endpoints
 from pipeline.learning.cache import LearnSettings, learned_for_task
 from pipeline.learning.demonstration import load_demonstration
 from pipeline.core.errors import PipelineError, PlanningError
+from pipeline.core.pose_scope import POSE_SCOPE_HELP, POSE_SCOPES
 from pipeline.plan_stage import plan_summary, plan_task, write_plan
 from pipeline.planning import CBiRRTConfig, PlanStatus
 from pipeline.planning.api import DEFAULT_METHOD, METHODS
@@ -26,6 +27,7 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("task", metavar="TASK", help=f"a task file or a built-in task: {', '.join(TASK_NAMES)}")
     ap.add_argument("--method", choices=METHODS, default=str(DEFAULT_METHOD), help=f"default {DEFAULT_METHOD}")
+    ap.add_argument("--pose-constraint", choices=POSE_SCOPES, default=None, help=POSE_SCOPE_HELP)
     ap.add_argument("--robot", default=None, help="a built-in robot's name or a robot file (default: the task "
                     "file's [robot])")
     ap.add_argument("--seed", type=int, default=0)
@@ -43,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
         grasp = load_demonstration(task).T_tool_object if task.T_tool_object is None else None
         task = with_demo_endpoints(task, got.constraints.T_ref_obj, grasp)
         print(f"{task.name}: learned constraints {got.how}", flush=True)
-        tp = plan_task(task, got.constraints, a.method, cfg, seed=a.seed)
+        tp = plan_task(task, got.constraints, a.method, cfg, seed=a.seed, pose_scope=a.pose_constraint)
     except PipelineError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1 if isinstance(e, PlanningError) else 2  # unreachable: 1; bad input: 2

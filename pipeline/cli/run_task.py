@@ -15,6 +15,7 @@ from tqdm import tqdm
 
 from tasks import TASK_NAMES, get_task, resolve_task
 from pipeline.core.errors import DemonstrationError, InputError, StageError
+from pipeline.core.pose_scope import POSE_SCOPE_HELP, POSE_SCOPES
 from pipeline.planning.api import DEFAULT_METHOD, METHODS
 from pipeline.execution.retiming import Retimer
 from pipeline.run import RunConfig, run_task
@@ -36,6 +37,7 @@ def parser() -> argparse.ArgumentParser:
                     "or a robot file; the task file must place it (default: the task file's [robot])")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--method", choices=METHODS, default=str(DEFAULT_METHOD))
+    ap.add_argument("--pose-constraint", choices=POSE_SCOPES, default=None, help=POSE_SCOPE_HELP)
     ap.add_argument("--retimer", choices=(Retimer.TOPPRA.value, Retimer.RUCKIG.value), default=Retimer.TOPPRA.value)
     ap.add_argument("--no-video", action="store_true", help="skip the video and keyframes (faster)")
     ap.add_argument("--timeout-s", type=float, default=180.0, help="planning time limit (default 180 s)")
@@ -127,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     cfg = RunConfig(seed=a.seed, method=a.method, retimer=a.retimer, video=not a.no_video,
                     planning_timeout_s=a.timeout_s, fresh=a.fresh, demo=None if a.demo is None else str(a.demo),
                     moving_body=a.moving_body, reference_body=a.reference_body, record=a.record, export_ros2=a.export_ros2,
-                    world_error_mm=a.world_error_mm, world_error_deg=a.world_error_deg)
+                    world_error_mm=a.world_error_mm, world_error_deg=a.world_error_deg, pose_scope=a.pose_constraint)
     prog = _Progress()
     t0 = time.time()
     print(f"{task.name} ({task.robot.name}): writing into {out}/", flush=True)

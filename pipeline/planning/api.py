@@ -7,7 +7,9 @@ Methods (:class:`Method`; the paper's planners 1-4, OMPL's RRTConnect and the Se
 - ``cbirrt-guiding``: the guiding constraints only (planner 3);
 - ``cbirrt-guiding-pose``: guiding and pose constraints (planner 4, the paper's method, the default);
 - ``ompl-rrtconnect``: OMPL's RRTConnect on the same checker, start and goals;
-- ``race``: ``cbirrt-guiding-pose`` and ``cbirrt`` in parallel processes, the first valid path wins. The
+- ``race``: ``cbirrt-guiding-pose``, ``cbirrt-guiding`` and ``cbirrt`` in parallel processes, the first
+  valid path wins; the entrants that do not keep the pose constraint run when the start or the goal
+  violates it, to their time limit. The
   race starts its entrants on a task, so it runs one level up, in :func:`pipeline.plan_stage.plan_task`;
   :func:`plan` refuses it.
 
@@ -44,7 +46,7 @@ class Method(StrEnum):
     CBIRRT_GUIDING = "cbirrt-guiding"  # planner 3: the guiding TSRs only
     CBIRRT_GUIDING_POSE = "cbirrt-guiding-pose"  # planner 4, the paper's method: guiding TSRs and the pose constraint
     OMPL_RRTCONNECT = "ompl-rrtconnect"  # OMPL's RRTConnect on the same checks, unconstrained
-    RACE = "race"  # Section 6: planners 4 and 1 in parallel, the first validated path wins
+    RACE = "race"  # Section 6: planners 4, 3 and 1 in parallel, the first validated path wins
 
 
 METHODS = tuple(m.value for m in Method)

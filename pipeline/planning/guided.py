@@ -30,12 +30,13 @@ log = logging.getLogger(__name__)
 
 def _region_sampler(problem: PlanningProblem, edges: EdgeChecker, target, prefer, cons: tuple, cfg: CBiRRTConfig,
                     check: bool = True, min_clearance_m: float = 0.0, toward_goal: bool = False,
-                    demo_poses: np.ndarray | None = None, exit_margin: bool = False):
+                    demo_poses: np.ndarray | None = None, exit_margin: bool = False, target_cons: tuple = ()):
     """Configurations whose object pose is in ``target`` (preferably also in ``prefer``): an object pose
     sampled there, its rotation brought near a reference (the goal's with ``toward_goal``, else the seed
     node's) where the region allows, so that the free rotations of a TSR (a nut's spin) do not make the
     object turn inside a passage; IK from a random node of the tree, projected onto ``cons``,
-    collision-checked."""
+    collision-checked. ``target_cons``: constraints the samples keep beyond ``cons`` (the pose constraint
+    where a free leg enters a passage under the ``passage`` scope)."""
     T_obj_tool = np.linalg.inv(problem.T_tool_object)
     tol = problem.constraint_tol
     T_goal = object_pose(problem, problem.q_goals[0]) if problem.q_goals else None
@@ -73,21 +74,26 @@ def _region_sampler(problem: PlanningProblem, edges: EdgeChecker, target, prefer
         if q is None:
             return None
         with edges.stats.timed("projection"):  # well inside the target too: the next stage projects onto it
-            q = project(problem, q, tuple(cons) + (target,), cfg.projection)
+            q = project(problem, q, tuple(cons) + tuple(target_cons) + (target,), cfg.projection)
         if q is None:
             return None
-        if not target.contains(object_pose(problem, q), tol):
-            return None
-        if check and edges.in_collision(q):
+        T_q = object_pose(problem, q)
+        if not target.contains(T_q, tol) or not all(c.contains(T_q, tol) for c in target_cons):
             return None
         # a demonstrated pose needs no margin (the demonstration went there), other samples keep one
-        need = 0.0 if (from_demo and not exit_margin) else min_clearance_m
-        if need > 0 and edges.clearance(q, need) < need:
-            edges.stats.counts["target_too_close"] += 1
-            return None
-        return q
+        return _clear_enough(edges, q, check, 0.0 if (from_demo and not exit_margin) else min_clearance_m)
 
     return sample
+
+
+def _clear_enough(edges: EdgeChecker, q: np.ndarray, check: bool, need_m: float):
+    """``q`` when collision-free (if ``check``) and at least ``need_m`` from the scene, else None."""
+    if check and edges.in_collision(q):
+        return None
+    if need_m > 0 and edges.clearance(q, need_m) < need_m:
+        edges.stats.counts["target_too_close"] += 1
+        return None
+    return q
 
 
 def guided_cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRRTConfig = CBiRRTConfig(),
@@ -99,15 +105,16 @@ def guided_cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRR
     stats = PlanStats()
     edges = EdgeChecker(problem, coarse_m=cfg.coarse_m, stats=stats)
     pose = tuple(problem.constraints) if use_pose else ()
+    outside = problem.outside_constraints if use_pose else None
     guiding = [None if t is None else dilated(t, cfg.guiding_margin_m) for t in problem.guiding] if use_guiding else ()
-    stages = chain_legs(guiding, pose, exit_margin_m=2 * cfg.exit_clearance_m)
+    stages = chain_legs(guiding, pose, exit_margin_m=2 * cfg.exit_clearance_m, outside=outside)
     base = bridge_sampler(problem, edges, cfg) if sampler == "bridge" else uniform_sampler(problem)
     budget = cfg.restart_after_s if (cfg.restart_after_s and len(stages) > 1) else None
     attempts = 0
     while True:
         attempts += 1
         stop = deadline if budget is None else min(deadline, time.perf_counter() + budget)
-        res, may_retry = _chain_attempt(problem, rng, cfg, stages, pose, edges, base, stats, t0, stop)
+        res, may_retry = _chain_attempt(problem, rng, cfg, stages, edges, base, stats, t0, stop)
         if res.status is PlanStatus.SUCCESS or not may_retry or budget is None or time.perf_counter() >= deadline - 1e-3:
             res.stats["attempts"] = attempts
             return res
@@ -116,12 +123,12 @@ def guided_cbirrt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRR
         budget *= 2
 
 
-def _final_stage_goals(problem: PlanningProblem, edges: EdgeChecker, stage, pose: tuple, cfg: CBiRRTConfig,
+def _final_stage_goals(problem: PlanningProblem, edges: EdgeChecker, stage, cfg: CBiRRTConfig,
                        q_from: np.ndarray, rng: np.random.Generator):
     """The last stage's constraints, goal configurations and goal sampler, or a reason why no path can
     reach the goal: (cons, goals, sampler, reason)."""
     tol = problem.constraint_tol
-    cons = stage.cons
+    cons, pose = stage.cons, stage.pose
     if pose and problem.q_goals:
         d = max(c.distance(object_pose(problem, problem.q_goals[0])) for c in pose)
         if d > tol:
@@ -161,7 +168,7 @@ def _stage_demo_poses(problem: PlanningProblem, stage, cfg: CBiRRTConfig):
     return np.concatenate(parts)
 
 
-def _chain_attempt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRRTConfig, stages, pose: tuple,
+def _chain_attempt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiRRTConfig, stages,
                    edges: EdgeChecker, base, stats: PlanStats, t0: float, deadline: float):
     """One pass through the chain from the start; returns (result, whether a new attempt may succeed)."""
     full: list = []
@@ -171,7 +178,7 @@ def _chain_attempt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiR
     for si, stage in enumerate(stages):
         last = si == len(stages) - 1
         if last:
-            cons, goals, goal_sampler, why = _final_stage_goals(problem, edges, stage, pose, cfg, current[0], rng)
+            cons, goals, goal_sampler, why = _final_stage_goals(problem, edges, stage, cfg, current[0], rng)
             if why:
                 return _fail(t0, stats, stage_info, why), False
         else:
@@ -182,9 +189,10 @@ def _chain_attempt(problem: PlanningProblem, rng: np.random.Generator, cfg: CBiR
                                            min_clearance_m=cfg.exit_clearance_m if stage.exit_clearance
                                            else cfg.target_clearance_frac * problem.clearance_m,
                                            toward_goal=stage.toward_goal,
-                                           demo_poses=_entry_poses(problem, stage), exit_margin=stage.exit_clearance)
+                                           demo_poses=_entry_poses(problem, stage), exit_margin=stage.exit_clearance,
+                                           target_cons=stage.target_cons)
         ts = time.perf_counter()
-        in_ts = stage.region is not None and cons is not pose and cfg.task_space_in_tsr
+        in_ts = stage.region is not None and cons is not stage.pose and cfg.task_space_in_tsr
         if in_ts:
             R_pref = None
             if stage.toward_goal and problem.q_goals:

@@ -43,7 +43,9 @@ class PlanningProblem:
     ``constraints`` are world-frame TSRs on the object pose that must hold on the whole path (the pose
     constraint); ``guiding`` the ordered chain of guiding TSRs (world frame, None = free segment).
     ``object_radius_m`` bounds the distance of any object point from the object origin. ``ik`` and
-    ``sample_goal`` let planners make new configurations (goal roots, configurations in a guiding TSR)."""
+    ``sample_goal`` let planners make new configurations (goal roots, configurations in a guiding TSR).
+    Under the ``passage`` scope the pose constraint holds only on the guided legs, and
+    ``outside_constraints`` on the others."""
 
     robot: RobotModel
     checker: CollisionChecker
@@ -63,6 +65,9 @@ class PlanningProblem:
     # why no path can keep the pose constraint (a start or goal outside it), or "": a planner that keeps the
     # constraint fails at once with this reason; the others plan as usual
     pose_violation: str = ""
+    # what holds outside the guided segments instead of ``constraints`` (the ``passage`` scope of
+    # :mod:`pipeline.core.pose_scope`: the task's tilt limit, or nothing); None: ``constraints`` hold there too
+    outside_constraints: tuple | None = None
 
 
 def object_pose(problem: PlanningProblem, q: np.ndarray) -> np.ndarray:

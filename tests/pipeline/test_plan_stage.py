@@ -76,13 +76,14 @@ def test_a_goal_outside_the_last_guiding_tsr_widens_it_and_a_tilted_one_is_refus
     last = TSR(np.eye(4), np.eye(4), np.array([[-0.001, 0.001]] * 3 + [[-0.02, 0.02]] * 2 + [[-0.1, 0.1]]))
     upright = TSR(np.eye(4), np.eye(4), np.array([[-np.inf, np.inf]] * 3 + [[-0.1, 0.1]] * 2 + [[-np.inf, np.inf]]))
     goal = make_pose(rpy_to_matrix(np.array([0.0, 0.0, np.pi / 2])), [0, 0, 0])
-    task = SimpleNamespace(name="t", T_world_start=np.eye(4), T_world_goal=goal)
+    task = SimpleNamespace(name="t", T_world_start=np.eye(4), T_world_goal=goal, tilt_limit_deg=None)
     (first, widened), why = _reach_ends(task, (None, last), (upright,))
     assert first is None and widened.contains(goal) and not last.contains(goal) and why == ""
-    tilted = SimpleNamespace(name="t", T_world_start=np.eye(4),
+    tilted = SimpleNamespace(name="t", T_world_start=np.eye(4), tilt_limit_deg=None,
                              T_world_goal=make_pose(rpy_to_matrix(np.array([0.3, 0.0, 0.0])), [0, 0, 0]))
     _, why = _reach_ends(tilted, (None, last), (upright,))
-    assert re.search(r"goal pose violates the learned pose constraint by 11.46 deg \(roll\).*--method race", why), why
+    assert re.search(r"goal pose violates the learned pose constraint by 11.46 deg \(roll\).*--pose-constraint "
+                     r"passage.*off.*--method race", why), why
 
 
 def test_a_start_resting_in_contact_is_moved_out_and_one_deep_inside_is_refused(client):
@@ -126,6 +127,61 @@ def test_the_race_races_when_the_goal_violates_the_pose_constraint(learned_dir):
         plan_task(task, learned, "cbirrt-guiding-pose", cfg, seed=0)
     res = plan_task(task, learned, "race", cfg, seed=0).result
     assert res.status is PlanStatus.SUCCESS, res.reason
-    assert res.stats["winner"] == "cbirrt" and res.stats["validation"]["ok"]
+    assert res.stats["winner"] in ("cbirrt", "cbirrt-guiding") and res.stats["validation"]["ok"]
     assert "violates the learned pose constraint" in res.stats["others"]["cbirrt-guiding-pose"]
     assert not learned.pose_constraint_world.contains(task.T_world_goal, tol=1e-3)
+
+
+def _spun_goal(task, deg: float):
+    """``task`` with its goal turned by ``deg`` about the object's own z axis (the wheel's axle)."""
+    from mocap_io.transforms import rpy_to_matrix
+    G = task.T_ref_goal.copy()
+    G[:3, :3] = G[:3, :3] @ rpy_to_matrix(np.radians([0.0, 0.0, deg]))
+    return replace(task, T_ref_goal=G)
+
+
+@pytest.mark.parametrize("deg", [60.0, -45.0])
+def test_the_passage_scope_sets_a_wheel_down_spun_keeping_the_constraint_in_the_passage(learned_dir, deg):
+    """unhang_tire with its goal turned about the axle (both ways): the task scope refuses it naming the
+    scopes; the passage scope plans a validated path whose guided legs keep the pose constraint and whose
+    free leg turns the wheel to the goal, which lies outside it."""
+    from pipeline.core.errors import PlanningError
+    from pipeline.learning.learn import load_learned
+    from pipeline.planning import CBiRRTConfig, PlanStatus
+    from pipeline.plan_stage import plan_task
+    from tasks import get_task
+
+    learned = load_learned(learned_dir("unhang_tire") / "unhang_tire" / "learned.json")
+    task = _spun_goal(get_task("unhang_tire"), deg)
+    pose = learned.pose_constraint_world
+    assert not pose.contains(task.T_world_goal, tol=1e-3)
+    cfg = replace(CBiRRTConfig(), timeout_s=60.0)
+    with pytest.raises(PlanningError, match="--pose-constraint passage"):
+        plan_task(task, learned, "cbirrt-guiding-pose", cfg, seed=0)
+    tp = plan_task(task, learned, "cbirrt-guiding-pose", cfg, seed=0, pose_scope="passage")
+    res = tp.result
+    assert res.status is PlanStatus.SUCCESS and res.stats["validation"]["ok"], res.reason
+    keeps = [any(c is pose for c in e) for e in res.edge_constraints]
+    assert keeps[0] and not keeps[-1]  # the passage at the start keeps it, the way to the spun goal does not
+    assert all(keeps[:keeps.index(False)]) and not any(keeps[keeps.index(False):])
+
+
+def test_the_cup_stays_upright_under_every_scope(learned_dir):
+    """retrieve_cup under the passage and off scopes: the learned constraint is dropped outside the passage
+    (or everywhere) but the task's 10 deg tilt limit holds on every waypoint and in between."""
+    from pipeline.learning.learn import load_learned
+    from pipeline.planning import CBiRRTConfig, PlanStatus, object_pose
+    from pipeline.plan_stage import plan_task
+    from tasks import get_task
+
+    learned = load_learned(learned_dir("retrieve_cup") / "retrieve_cup" / "learned.json")
+    task = get_task("retrieve_cup")
+    for scope in ("passage", "off"):
+        tp = plan_task(task, learned, "cbirrt-guiding-pose", replace(CBiRRTConfig(), timeout_s=60.0), seed=1,
+                       pose_scope=scope)
+        res = tp.result
+        assert res.status is PlanStatus.SUCCESS, (scope, res.reason)
+        P = res.path
+        dense = np.concatenate([P[k] + np.linspace(0, 1, 20)[:, None] * (P[k + 1] - P[k]) for k in range(len(P) - 1)])
+        tilt = [np.degrees(np.arccos(np.clip(object_pose(tp.problem, q)[2, 2], -1, 1))) for q in dense]
+        assert max(tilt) <= task.tilt_limit_deg, (scope, max(tilt))

@@ -46,6 +46,24 @@ def test_transfer_task_learns_from_its_source():
     assert t.learn_task.demo.path.name == "demo.csv" and t.digest != t.learn_task.digest
 
 
+def test_the_pose_constraint_scope_is_read_and_a_transfer_task_inherits_it(tmp_path):
+    """``[learning] pose_constraint``: "task" by default, the file's value when given, and a transfer task's
+    is its source's unless it gives its own."""
+    f = _user_task(tmp_path)
+    assert load_task_file(f).pose_scope == "task"
+    f.write_text(f.read_text().replace("[demo]", '[learning]\npose_constraint = "passage"\n\n[demo]', 1))
+    assert load_task_file(f).pose_scope == "passage"
+    src = load_task_file(f)
+    other = f.parent / "other.toml"
+    text = f.read_text().split("[demo]")[0].replace('pose_constraint = "passage"', "")
+    other.write_text(text.replace("[learning]\n", "") + '[demo]\ntask = "task.toml"\n\n'
+                     + "[start]\nxyz_m = [0.0, 0.0, 0.05]\n\n[goal]\nxyz_m = [0.0, 0.0, 0.1]\n")
+    t = load_task_file(other)
+    assert t.learn_from.source == src.source and t.pose_scope == "passage"
+    other.write_text(other.read_text().replace("[demo]", '[learning]\npose_constraint = "off"\n\n[demo]', 1))
+    assert load_task_file(other).pose_scope == "off"
+
+
 def test_resolve_task_takes_names_files_and_folders():
     f = EXAMPLES / "peg_in_hole" / "task.toml"
     assert resolve_task("remove_nut").name == "remove_nut"
@@ -119,6 +137,8 @@ BAD = [  # (what to replace in the peg's task file, with what, what the error na
      "is not a rotation"),
     ('file = "take_vicon.csv"', 'file = "nothere.csv"', "[demo] file: demonstration"),
     ('[demo]', '[demo', "not valid TOML"),
+    ('[demo]', '[learning]\npose_constraint = "loose"\n\n[demo]', "[learning] pose_constraint: 'loose' is not one of"),
+    ('[demo]', '[learning]\npose_kept = "task"\n\n[demo]', "[learning] pose_kept: unknown key"),
 ]
 
 

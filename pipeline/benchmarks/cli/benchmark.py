@@ -19,6 +19,7 @@ from pipeline.benchmarks.paper import QUICK, QUICK_BASELINES, BenchmarkConfig, r
 from pipeline.benchmarks.report import summary_frame, write_reports
 from pipeline.core.errors import PipelineError
 from tasks import resolve_task
+from pipeline.core.pose_scope import POSE_SCOPE_HELP, POSE_SCOPES
 from pipeline.planning.api import METHODS
 
 
@@ -47,6 +48,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: one per core)")
     ap.add_argument("--learned", type=Path, default=None, metavar="DIR", help="DIR/<paper task>/learned.json "
                     "instead of learning (or the stage cache)")
+    ap.add_argument("--pose-constraint", choices=POSE_SCOPES, default=None, help=POSE_SCOPE_HELP)
     ap.add_argument("--quick", action="store_true", help="a first look in about 10 min on 2 cores: 5 trials x 30 s "
                     "of the default method on every task, plus CBiRRT on two tasks (overrides --trials, "
                     "--timeout-s, --methods)")
@@ -78,7 +80,7 @@ def _config(a, ap) -> tuple[BenchmarkConfig, object]:
     robots = tuple(x.strip() for x in a.robots.split(",") if x.strip())
     if not robots:
         ap.error("--robots: give at least one robot")
-    return replace(cfg, robots=robots), extra
+    return replace(cfg, robots=robots, pose_scope=a.pose_constraint), extra
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -42,6 +42,24 @@ def test_chain_legs_follow_the_segments():
     assert chain_legs([], pose)[0].cons == pose
 
 
+def test_under_the_passage_scope_only_the_guided_legs_keep_the_pose_constraint():
+    """``outside`` replaces the pose constraint on the free legs; the leg into a passage ends on a pose that
+    keeps it (``target_cons``), and the guided legs keep it as before."""
+    pose, tilt = (box([-9, 9], [-9, 9]),), (box([-8, 8], [-8, 8]),)
+    A, B = box([0, 1], [0, 1]), box([1, 2], [0, 1])
+    st = chain_legs([None, A, B, None], pose, outside=tilt)
+    assert [s.segment for s in st] == [0, 1, 2, 3]
+    assert st[0].cons == tilt and st[0].pose == tilt and st[0].target is A and st[0].target_cons == pose
+    assert st[1].cons[:1] == pose and st[1].pose == pose and isinstance(st[1].cons[-1], TSRSet)
+    assert st[2].cons == pose + (st[2].target,) and st[2].pose == pose
+    assert st[3].cons == tilt and st[3].pose == tilt and st[3].target is None
+    # nothing kept outside: the free legs are unconstrained; a passage at the goal keeps the pose there
+    st = chain_legs([None, A], pose, outside=())
+    assert st[0].cons == () and st[0].target_cons == pose and st[1].cons == pose + (A,)
+    # the task scope (no ``outside``): every leg keeps the pose constraint, and targets need nothing more
+    assert all(s.pose == pose and s.target_cons == () for s in chain_legs([None, A, B, None], pose))
+
+
 def test_shortcut_keeps_the_constraint_and_shortens():
     band = TSR(np.eye(4), np.eye(4), np.array([[0.5, 1.05], [-0.002, 0.002], [-1, 1]] + FREE_ROT))
     p0 = problem(np.zeros(3), np.zeros(3))
@@ -275,7 +293,7 @@ def test_a_stuck_chain_starts_over_with_twice_the_budget(monkeypatch):
     clock = types.SimpleNamespace(perf_counter=lambda: 1000.0)  # a clock that stands still: exact budgets
     monkeypatch.setattr(G, "time", clock)
 
-    def fake_attempt(problem, rng, cfg, stages, pose, edges, base, stats, t0, deadline):
+    def fake_attempt(problem, rng, cfg, stages, edges, base, stats, t0, deadline):
         calls.append(deadline - clock.perf_counter())
         if len(calls) < 3:
             return PlanResult("failure", None, 0.0, {}, "no path from segment 1 into the goal"), True
