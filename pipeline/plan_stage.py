@@ -263,6 +263,7 @@ def plan_task(task, learned: LearnedConstraints | None, method: str | Method = M
             res = validated(prob, dataclasses.replace(res, method=method))
         else:
             res = plan(prob, method, cfg, rng)
+        res = dataclasses.replace(res, stats={**res.stats, "pose_scope": str(scope)})
         return TaskPlan(res, prob, scene, round(setup_s, 3))
     finally:
         if own:

@@ -18,6 +18,7 @@ from pipeline.core.errors import DemonstrationError, LearningError
 from pipeline.learning.exploration import ExplorationConfig, ExplorationWorkers, explore
 from pipeline.learning.guiding import GuidingConfig, guiding_tsr
 from pipeline.learning.pose_constraint import RVDConfig, learn_pose_constraint
+from pipeline.learning.pose_evidence import EvidenceConfig, narrow_mask, pose_evidence
 from pipeline.learning.segmentation import segment
 from pipeline.core.tsr import TSR, tsr_from_dict, tsr_to_dict
 
@@ -40,6 +41,7 @@ class LearnConfig:
     rvd: RVDConfig = RVDConfig()
     exploration: ExplorationConfig = ExplorationConfig()
     guiding: GuidingConfig = GuidingConfig()
+    evidence: EvidenceConfig = EvidenceConfig()
 
 
 @dataclass(frozen=True)
@@ -122,37 +124,62 @@ def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.r
         ex = explore(task, demo.T_ref_obj, pose, clear.clearance_m, cfg.exploration, seed=seed, progress=progress,
                      workers=workers)
         timings["exploration"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        seg = segment(ex.ratios, cfg.tv_lambda, cfg.k_max, cfg.rel_improvement)
+        timings["segmentation"] = time.perf_counter() - t0
+        _require_passage(task, ex.ratios, seg.segments, 1.0 - cfg.guiding.epsilon)
+        t0 = time.perf_counter()
+        evidence = _evidence(task, workers.scene, demo, pose, ex.ratios, seg.segments, cfg)
+        timings["pose_evidence"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    seg = segment(ex.ratios, cfg.tv_lambda, cfg.k_max, cfg.rel_improvement)
-    timings["segmentation"] = time.perf_counter() - t0
-    _require_passage(task, ex.ratios, seg.segments, 1.0 - cfg.guiding.epsilon)
-    t0 = time.perf_counter()
-    guiding = []
-    stand_in = {}
-    for (s, e) in seg.segments:
-        level = float(np.mean(ex.ratios[s:e]))
-        if level > 1.0 - cfg.guiding.epsilon:
-            guiding.append(((s, e), None))
-            continue
-        core, conn, allS = [], [], []
-        for i in range(s, e):
-            pe = ex.poses[i]
-            stand_in[i] = _stand_in(pe, demo.T_ref_obj[i])
-            core.append(stand_in[i])
-            conn.append(pe.samples[pe.connected])
-            allS.append(pe.samples)
-        guiding.append(((s, e), guiding_tsr(np.array(core), np.concatenate(conn), np.concatenate(allS), rng, cfg.guiding)))
-    guiding = _overlap_at_handovers(guiding, stand_in)
+    guiding = _guiding_chain(ex, seg.segments, demo.T_ref_obj, rng, cfg.guiding)
     timings["guiding"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - t_start  # wall time: the pose constraint ran beside the clearance
     meta = {"seed_exploration": seed, "n_checks": ex.n_checks, "clearance": clear.as_dict(),
-            "demo_contact": contact.as_dict(),
+            "demo_contact": contact.as_dict(), "pose_evidence": [b.as_dict() for b in evidence],
             "exploration_wall_s": ex.wall_time_s, "exploration_processes": ex.n_processes, "k": seg.k, "source": demo.source,
             "config": json.loads(json.dumps(asdict(cfg), default=float))}
     return LearnedConstraints(task=task.name, pose_constraint_world=pose, segments=seg.segments, ratios=ex.ratios,
                               smoothed=seg.smoothed, staircase=seg.staircase, guiding_ref=tuple(guiding),
                               times_s=demo.times_s, timings_s=timings, T_ref_obj=demo.T_ref_obj, meta=meta,
                               clearance_m=clear.clearance_m)
+
+
+def _guiding_chain(ex, segments, T_ref_demo: np.ndarray, rng: np.random.Generator, cfg: GuidingConfig) -> tuple:
+    """((start, end), guiding TSR or None) per segment (Section 4.4): a TSR fitted to the segment's
+    demonstrated poses (or their feasible stand-ins) and its connected samples where the mean feasible
+    ratio is at most 1 - epsilon, None (free) elsewhere; adjacent TSRs share their hand-over pose."""
+    guiding, stand_in = [], {}
+    for (s, e) in segments:
+        if float(np.mean(ex.ratios[s:e])) > 1.0 - cfg.epsilon:
+            guiding.append(((s, e), None))
+            continue
+        core, conn, allS = [], [], []
+        for i in range(s, e):
+            pe = ex.poses[i]
+            stand_in[i] = _stand_in(pe, T_ref_demo[i])
+            core.append(stand_in[i])
+            conn.append(pe.samples[pe.connected])
+            allS.append(pe.samples)
+        guiding.append(((s, e), guiding_tsr(np.array(core), np.concatenate(conn), np.concatenate(allS), rng, cfg)))
+    return tuple(_overlap_at_handovers(guiding, stand_in))
+
+
+def _evidence(task, scene, demo: Demonstration, pose: TSR, ratios: np.ndarray, segments, cfg: LearnConfig) -> tuple:
+    """The evidence for each bound of the pose constraint (:mod:`pipeline.learning.pose_evidence`), probed
+    at the demonstrated poses of the segments that will be guided."""
+    free = 1.0 - cfg.guiding.epsilon
+    narrow = narrow_mask(len(ratios), [((s, e), None if float(np.mean(ratios[s:e])) > free else True)
+                                       for s, e in segments])
+    T_world = np.einsum("ij,njk->nik", task.T_world_ref, demo.T_ref_obj)
+    ev = pose_evidence(scene.object_in_collision, T_world, pose, narrow, cfg.evidence)
+    for b in ev:
+        log.info("%s: the pose constraint's %s bound [%.1f, %.1f] deg: turned %.0f deg past it, the object "
+                 "collides at %.0f %% of the passage's poses and %s of the others: %s", task.name, b.dim, b.lo_deg,
+                 b.hi_deg, b.probe_deg, 100 * b.passage_infeasible_share,
+                 "none" if b.outside_infeasible_share is None else f"{100 * b.outside_infeasible_share:.0f} %",
+                 b.source)
+    return ev
 
 
 def _pose_constraint_job(R_world: np.ndarray, rng: np.random.Generator, rvd: RVDConfig) -> tuple:

@@ -43,7 +43,31 @@ def _constraints_section(learned) -> str:
     return ("<p>Segments of the demonstration and their guiding TSRs, in the reference object's frame "
             "(Sections 4.3-4.4):</p>"
             + _table(rows, ["segment", "demonstration time", "poses", "mean feasible ratio", "stage", "bounds"])
-            + f"<p>Pose constraint, in the world frame (Section 4.1): {_e(_bounds(learned.pose_constraint_world.Bw))}.</p>")
+            + f"<p>Pose constraint, in the world frame (Section 4.1): {_e(_bounds(learned.pose_constraint_world.Bw))}.</p>"
+            + _evidence_table(learned))
+
+
+#: what each source of a pose-constraint bound means (pipeline.learning.pose_evidence)
+_SOURCES = {"geometry": "the geometry, everywhere", "passage": "the geometry in the passage; habit outside it",
+            "habit": "the demonstrator's habit only"}
+
+
+def _evidence_table(learned) -> str:
+    """Which bounds of the pose constraint the geometry needs (probes turned past each bound)."""
+    ev = learned.meta.get("pose_evidence")
+    if not ev:
+        return ""
+    rows = [[b["dim"], f"[{b['lo_deg']:.1f}, {b['hi_deg']:.1f}]", f"{b['hi_deg'] - b['lo_deg']:.1f}",
+             f"{100 * b['passage_infeasible_share']:.0f} %",
+             "no such poses" if b["outside_infeasible_share"] is None else f"{100 * b['outside_infeasible_share']:.0f} %",
+             _SOURCES.get(b["source"], b["source"])] for b in ev]
+    probe = ev[0]["probe_deg"]
+    return (f"<p>What each bound of the pose constraint comes from: the object turned {probe:.0f} deg past it at "
+            "the demonstrated poses, and the share of those turns that collide with the scene. Where only the "
+            "passage needs a bound, <code>--pose-constraint passage</code> keeps it there and frees the "
+            "orientation elsewhere.</p>"
+            + _table(rows, ["angle", "bounds (deg)", "demonstrated width (deg)", "collide in the passage",
+                            "collide outside it", "comes from"]))
 
 
 def _numbers_section(rep) -> str:
@@ -52,6 +76,7 @@ def _numbers_section(rep) -> str:
         p = rep.planning
         v = p.stats.get("validation", {})
         rows += [["planning", "method", str(p.method)], ["planning", "status", str(p.status)],
+                 ["planning", "pose constraint held", p.stats.get("pose_scope", "task")],
                  ["planning", "time (s)", p.time_s], ["planning", "validation checks", v.get("n_checks", "")]]
         if p.reason:
             rows.append(["planning", "reason", p.reason])

@@ -72,8 +72,11 @@ def test_the_run_page_plays_its_video_in_chromium(tmp_path, capsys):
     assert got["played_s"] > 0.3
     assert (tmp_path / "page.png").stat().st_size > 20_000
     text = html.read_text()
-    for word in ("retrieve_cup", "pr2", "guiding TSR", "Pose constraint", "Stage timings", "report.json"):
+    for word in ("retrieve_cup", "pr2", "guiding TSR", "Pose constraint", "Stage timings", "report.json",
+                 "What each bound of the pose constraint comes from", "pose constraint held"):
         assert word in text
+    # the cup's tilt bounds: the shelf stops a tilt in the passage, nothing stops it outside
+    assert text.count("the geometry in the passage; habit outside it") == 2, text
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="no Chromium on this machine (.ci/run installs Debian's chromium)")
