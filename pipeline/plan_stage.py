@@ -29,7 +29,7 @@ from pipeline.learning.learn import LearnedConstraints
 from pipeline.planning import CBiRRTConfig, PlanningProblem, PlanResult, PlanStatus
 from pipeline.planning.api import Method, as_method, is_applicable, not_applicable, plan, validated
 
-__all__ = ["TaskPlan", "problem_for_task", "orientation_constraints", "tilt_requirement", "plan_task", "race", "RACE_ENTRANTS",
+__all__ = ["TaskPlan", "problem_for_task", "orientation_constraints", "nearest_chain", "END_WEIGHTS", "tilt_requirement", "plan_task", "race", "RACE_ENTRANTS",
            "plan_summary", "write_plan"]
 
 log = logging.getLogger(__name__)
@@ -140,12 +140,13 @@ def problem_for_task(task, scene, learned: LearnedConstraints | None, rng: np.ra
     cons, outside, guiding, demo, violation = (), None, (), (), ""
     if learned is not None:
         cons, outside = orientation_constraints(task, learned, pose_scope)
+        chain = nearest_chain(task, learned)
         guiding, violation = _reach_ends(task, tuple(None if t is None else t.in_frame(task.T_world_ref)
-                                                     for _, t in learned.guiding_ref), cons, outside)
+                                                     for _, t in chain.guiding_ref), cons, outside)
         if violation and refuse_pose_violation:
             raise PlanningError(violation)
-        demo = tuple(np.einsum("ij,njk->nik", task.T_world_ref, learned.T_ref_obj[s:e])
-                     for (s, e), _ in learned.guiding_ref)
+        demo = tuple(np.einsum("ij,njk->nik", task.T_world_ref, chain.T_ref_obj[s:e])
+                     for (s, e), _ in chain.guiding_ref)
     ik, sample_goal = _ik_functions(task, robot, checker)
     req = tilt_requirement(task.tilt_limit_deg) if task.tilt_limit_deg is not None else None
     return PlanningProblem(robot=robot.model(), checker=checker, q_start=np.asarray(q_start, dtype=float),
@@ -154,6 +155,31 @@ def problem_for_task(task, scene, learned: LearnedConstraints | None, rng: np.ra
                            clearance_m=planning_clearance_m(task, scene, learned), constraints=cons, guiding=guiding,
                            guiding_poses=demo, ik=ik, sample_goal=sample_goal, requirement=req, name=task.name,
                            pose_violation=violation, outside_constraints=outside)
+
+
+#: weights of a pose's displacement from a TSR (m, m, m, rad, rad, rad): 1 mm counts as much as 1 deg / 17
+END_WEIGHTS = np.r_[1.0, 1.0, 1.0, 0.05, 0.05, 0.05]
+
+
+def nearest_chain(task, learned: LearnedConstraints):
+    """The guiding chain (:meth:`LearnedConstraints.chains`) whose first TSR lies nearest the task's start
+    and whose last lies nearest its goal (a free end is near anything), the first demonstration's on a tie.
+
+    Why not a merge of the chains: each chain's TSRs were fitted to one demonstration's explored, connected
+    samples, so each is a corridor known to be passable; a box over two demonstrations at two studs would
+    span the space between them, which nobody explored. The chain whose ends hold the task's start and goal
+    is the demonstration that went where the task goes, and choosing it costs no planning time."""
+    best, best_cost = None, np.inf
+    for c in learned.chains():
+        g = [None if t is None else t.in_frame(task.T_world_ref) for _, t in c.guiding_ref]
+        cost = sum(0.0 if t is None else float(np.linalg.norm(END_WEIGHTS * t.displacement(T)))
+                   for t, T in ((g[0], task.T_world_start), (g[-1], task.T_world_goal)))
+        if cost < best_cost - 1e-9:
+            best, best_cost = c, cost
+    if len(learned.alternatives):
+        log.info("%s: planning with the guiding chain of %s (of %d demonstrations)", task.name, best.source,
+                 len(learned.alternatives) + 1)
+    return best
 
 
 def orientation_constraints(task, learned: LearnedConstraints, pose_scope=None) -> tuple[tuple, tuple | None]:

@@ -17,7 +17,7 @@ from pipeline.core.bullet import pb
 from mocap_io.atomic import atomic_write_json, atomic_write_npz, atomic_write_text
 from mocap_io.transforms import make_pose, rpy_to_matrix
 from tasks import Task, demo_path, resolve_task, with_demo_endpoints
-from pipeline.learning.cache import LearnSettings, cached_learn
+from pipeline.learning.cache import LearnSettings, cached_learn, more_demonstrations
 from pipeline.learning.demonstration import load_demonstration
 from pipeline.core.errors import PipelineError, StageError
 from pipeline.execution import ExecConfig, ExecutionMetrics, execute
@@ -56,6 +56,7 @@ class RunConfig:
     n_workers: int = 2  # exploration processes (this one and its helpers)
     fresh: bool = False
     demo: str | None = None
+    more_demos: tuple = ()  # further mocap files of the same task (with ``demo``), recorded like it
     moving_body: str | None = None
     reference_body: str | None = None
     record: bool = False  # write run.rrd, a 3D recording for the Rerun viewer
@@ -145,16 +146,22 @@ def _demonstration(task, cfg: RunConfig, clock: _Clock, say):
     if not demo_file.exists():
         raise StageError(RunStage.DEMONSTRATION, f"{demo_file}: no such file")
     demo = load_demonstration(task, cfg.demo, cfg.moving_body, cfg.reference_body)
+    if cfg.demo:
+        more = tuple((load_demonstration(task, f, cfg.moving_body, cfg.reference_body), Path(f))
+                     for f in cfg.more_demos)
+    else:
+        more = more_demonstrations(task)
     s = clock.stop()
+    also = f" and {len(more)} more ({', '.join(f.name for _, f in more)})" if more else ""
     say(f"[1/5] demonstration: {len(demo)} poses over {demo.times_s[-1] - demo.times_s[0]:.1f} s from "
-        f"{demo_file.name} (import, filter, align) in {s:.1f} s")
-    return demo, demo_file
+        f"{demo_file.name}{also} (import, filter, align) in {s:.1f} s")
+    return demo, demo_file, more
 
 
-def _learn(task, demo, demo_file: Path, cfg: RunConfig, out: Path, rep: RunReport, clock: _Clock, say, bar):
+def _learn(task, demo, demo_file: Path, more, cfg: RunConfig, out: Path, rep: RunReport, clock: _Clock, say, bar):
     learn_task = task.learn_task if cfg.demo is None else task
     got = cached_learn(learn_task, demo, demo_file, cfg.learn_settings(),
-                       progress=(lambda d, n: bar("learn", d, n)) if bar else None)
+                       progress=(lambda d, n: bar("learn", d, n)) if bar else None, more=more)
     learned = got.constraints
     rep.learned_cache = str(got.file)
     learned.save(out / "learned.json")
@@ -273,9 +280,9 @@ def run_task(task_spec: str | Path | Task, out_dir: Path, cfg: RunConfig = RunCo
     t_all = time.perf_counter()
     learned = None
     try:
-        demo, demo_file = _demonstration(task, cfg, clock, say)
+        demo, demo_file, more = _demonstration(task, cfg, clock, say)
         clock.start(RunStage.LEARN)
-        learned = _learn(task, demo, demo_file, cfg, out, rep, clock, say, bar)
+        learned = _learn(task, demo, demo_file, more, cfg, out, rep, clock, say, bar)
         task = with_demo_endpoints(task, learned.T_ref_obj, demo.T_tool_object)
         clock.start(RunStage.PLAN)
         traj, planned = _plan_and_retime(task, learned, cfg, out, rep, clock, say)

@@ -98,6 +98,7 @@ class Task:
     obstacles: tuple = ()
     tilt_limit_deg: float | None = None  # a check of the execution (the cup stays upright)
     pose_scope: str = "task"  # [learning] pose_constraint: where the pose constraint holds (pipeline.core.pose_scope)
+    more_demos: tuple = ()  # [demo] more: further DemoSpecs, recorded like the first (a transfer task's: its source's too)
     release_at_goal: bool = False
     learn_from: Task | None = None
     source: Path | None = None  # the task file
@@ -166,6 +167,11 @@ class Task:
     def learn_task(self) -> Task:
         """The task whose demonstration this one learns from (itself unless it is a transfer task)."""
         return self.learn_from if self.learn_from is not None else self
+
+    @property
+    def demos(self) -> tuple:
+        """The DemoSpecs this task learns from: its source's first demonstration, then the further ones."""
+        return (self.learn_task.demo,) + tuple(self.more_demos)
 
     @property
     def transfer_of(self) -> str | None:

@@ -102,11 +102,11 @@ def _digest(file: Path, data: bytes, bodies, learn_from: Task | None) -> str:
     return digest(data, [b.digest() for b in bodies], "" if learn_from is None else learn_from.digest, length=16)
 
 
-def _demo(t: _Table | None, file: Path, stack: tuple) -> tuple[DemoSpec | None, Task | None]:
+def _demo(t: _Table | None, file: Path, stack: tuple) -> tuple[DemoSpec | None, Task | None, tuple]:
     """``[demo]``: a mocap file and its body names, or ``task`` (a transfer task learns from another task
     file's demonstration)."""
     if t is None:
-        return None, None
+        return None, None, ()
     if t.has("task"):
         other = (file.parent / t.get("task", str)).resolve()
         if other.is_dir():
@@ -114,10 +114,12 @@ def _demo(t: _Table | None, file: Path, stack: tuple) -> tuple[DemoSpec | None, 
         for k in ("file", "moving_body", "reference_body"):
             if t.has(k):
                 raise t.err(k, "a transfer task ([demo] task) takes its demonstration from that task's file")
-        t.done()
         if other in stack:
             raise t.err("task", f"{other} refers back to {file}")
-        return None, load_task_file(other, _stack=stack)
+        source = load_task_file(other, _stack=stack)
+        more = _more_demos(t, file, source.demo)
+        t.done()
+        return None, source, source.more_demos + more
     path = (file.parent / t.get("file", str, required=True)).resolve()
     if not path.is_file():
         raise t.err("file", f"demonstration {path} does not exist")
@@ -127,8 +129,29 @@ def _demo(t: _Table | None, file: Path, stack: tuple) -> tuple[DemoSpec | None, 
                     T_body_reference=sub_pose(t, "T_body_reference", identity=True),
                     hand_body=t.get("hand_body", str),
                     T_hand_tool=sub_pose(t, "T_hand_tool", identity=True))
+    more = _more_demos(t, file, spec)
     t.done()
-    return spec, None
+    return spec, None, more
+
+
+def _more_demos(t: _Table, file: Path, first: DemoSpec) -> tuple:
+    """``[demo] more``: further demonstrations of the same task, each ``{ file = ... }`` with the body
+    names and pivots of the first unless it gives its own."""
+    out = []
+    for k, d in enumerate(t.get("more", list, [])):
+        if not isinstance(d, dict):
+            raise t.err("more", f"entry {k} must be a table such as {{ file = \"take2.csv\" }}")
+        e = _Table(d, file, f"demo.more.{k}")
+        path = (file.parent / e.get("file", str, required=True)).resolve()
+        if not path.is_file():
+            raise e.err("file", f"demonstration {path} does not exist")
+        out.append(replace(first, path=path, moving_body=e.get("moving_body", str, first.moving_body),
+                           reference_body=e.get("reference_body", str, first.reference_body),
+                           T_body_object=sub_pose(e, "T_body_object") if e.has("T_body_object") else first.T_body_object,
+                           T_body_reference=(sub_pose(e, "T_body_reference") if e.has("T_body_reference")
+                                             else first.T_body_reference)))
+        e.done()
+    return tuple(out)
 
 
 def _learning(t: _Table | None, inherited: str) -> str:
@@ -244,7 +267,7 @@ def load_task_file(path: Path | str, _stack: tuple = ()) -> Task:
         ob, rep = _obstacle(_Table(o, file, f"obstacles.{k}"), file, k)
         obstacles.append(ob)
         reps.append(rep)
-    demo, learn_from = _demo(root.sub("demo", required=True), file, _stack + (file,))
+    demo, learn_from, more_demos = _demo(root.sub("demo", required=True), file, _stack + (file,))
     pose_scope = _learning(root.sub("learning"), "task" if learn_from is None else learn_from.pose_scope)
     T_tool_object, opening = _grasp(root.sub("grasp", required=True), demo)
     placements = _placements(root, file, opening)
@@ -264,6 +287,7 @@ def load_task_file(path: Path | str, _stack: tuple = ()) -> Task:
     return Task(name=name, description=description, robot=robot, reference=reference, moving=moving,
                 T_world_refbody=T_world_refbody, T_refbody_ref=T_refbody_ref, T_ref_start=start, T_ref_goal=goal,
                 T_tool_object=T_tool_object, gripper_opening_m=opening, camera=camera, close_camera=close_camera,
-                demo=demo, obstacles=tuple(obstacles), tilt_limit_deg=tilt, pose_scope=pose_scope, release_at_goal=release,
+                demo=demo, obstacles=tuple(obstacles), tilt_limit_deg=tilt, pose_scope=pose_scope, more_demos=more_demos,
+                release_at_goal=release,
                 learn_from=learn_from, source=file, digest=_digest(file, data, bodies, learn_from), placements=placements,
                 decomposition=tuple(r for r in reps if r is not None))

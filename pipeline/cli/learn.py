@@ -15,6 +15,7 @@ import numpy as np
 from tqdm import tqdm
 
 from tasks import TASK_NAMES, demo_truth_path, resolve_task
+from pipeline.learning.cache import more_demonstrations
 from pipeline.learning.demonstration import load_demonstration
 from pipeline.core.errors import PipelineError
 from pipeline.learning.learn import LearnConfig, learn
@@ -33,7 +34,8 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("task", metavar="TASK", help=f"a task file or a built-in task: {', '.join(TASK_NAMES)}")
     ap.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    ap.add_argument("--demo", type=Path, default=None, metavar="FILE.csv", help="a mocap export (default: the task's demo)")
+    ap.add_argument("--demo", type=Path, action="append", default=None, metavar="FILE.csv", help="a mocap export "
+                    "(default: the task's demonstrations); repeat it for several demonstrations of the task")
     ap.add_argument("--moving-body", default=None, help="rigid body name of the moving object in --demo")
     ap.add_argument("--reference-body", default=None, help="rigid body name of the reference object in --demo")
     ap.add_argument("--seed", type=int, default=0)
@@ -55,14 +57,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{task.name} is a transfer variant: learning from {learn_task.name}'s demonstration and scene")
     t0 = time.time()
     try:
-        demo = load_demonstration(task, a.demo, a.moving_body, a.reference_body)
-        print(f"demonstration: {len(demo)} poses, {demo.times_s[0]:.2f}-{demo.times_s[-1]:.2f} s of {demo.source}")
+        demo = load_demonstration(task, a.demo and a.demo[0], a.moving_body, a.reference_body)
+        if a.demo:
+            more = tuple(load_demonstration(task, f, a.moving_body, a.reference_body) for f in a.demo[1:])
+        else:
+            more = tuple(d for d, _ in more_demonstrations(task))
+        print(f"demonstration: {len(demo)} poses, {demo.times_s[0]:.2f}-{demo.times_s[-1]:.2f} s of {demo.source}"
+              + "".join(f"; and {len(d)} poses of {d.source}" for d in more))
         cfg = LearnConfig()
         cfg = replace(cfg, exploration=replace(cfg.exploration, n_workers=a.workers))
 
         with tqdm(total=len(demo), desc="exploring", unit="pose", dynamic_ncols=True, disable=None) as bar:
             L = learn(learn_task, demo, cfg, np.random.default_rng(a.seed),
-                      progress=lambda done, total: bar.update(done - bar.n))
+                      progress=lambda done, total: bar.update(done - bar.n), more=more)
         reach = tsr_reachability(task, L, np.random.default_rng(a.seed + 1))
         L.meta["tsr_reachable_fraction"] = reach
     except (PipelineError, KeyError) as e:  # an unreadable take is a TakeFileError

@@ -1,4 +1,6 @@
-"""Regenerate the committed demonstrations tasks/<task>/demo.csv and demo_truth.json (seeded)."""
+"""Regenerate the committed demonstrations tasks/<task>/demo.csv and demo_truth.json (seeded), and the
+second demonstrations of unhang_tire, hang_tire and retrieve_cup in another style (demo_spun.csv,
+demo_next_stud.csv, demo_other_side.csv)."""
 from __future__ import annotations
 
 import argparse
@@ -6,7 +8,7 @@ from pathlib import Path
 
 
 from tasks import PAPER_TASKS
-from tasks.generators import DEMO_SEEDS, write_demo
+from tasks.generators import DEMO_SEEDS, SECOND_DEMOS, write_demo, write_second_demo
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -20,5 +22,8 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"{t!r} is not a paper task; choose from {', '.join(PAPER_TASKS)}")
         csv, truth = write_demo(t, a.out / t, DEMO_SEEDS[t])
         print(f"{t}: {csv} ({csv.stat().st_size // 1024} KiB), {truth.name}, seed {DEMO_SEEDS[t]}")
+        if t in SECOND_DEMOS:
+            csv2 = write_second_demo(t, a.out / t)
+            print(f"{t}: {csv2} ({csv2.stat().st_size // 1024} KiB), seed {SECOND_DEMOS[t][1]}: {SECOND_DEMOS[t][2]}")
     return 0
 

@@ -41,7 +41,9 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--retimer", choices=(Retimer.TOPPRA.value, Retimer.RUCKIG.value), default=Retimer.TOPPRA.value)
     ap.add_argument("--no-video", action="store_true", help="skip the video and keyframes (faster)")
     ap.add_argument("--timeout-s", type=float, default=180.0, help="planning time limit (default 180 s)")
-    ap.add_argument("--demo", type=Path, default=None, metavar="FILE.csv", help="your own mocap export of the task")
+    ap.add_argument("--demo", type=Path, action="append", default=None, metavar="FILE.csv", help="your own mocap "
+                    "export of the task; repeat it to learn from several demonstrations (the pose constraint keeps "
+                    "the bounds all of them support)")
     ap.add_argument("--moving-body", default=None, help="rigid body name of the moving object in --demo")
     ap.add_argument("--reference-body", default=None, help="rigid body name of the reference object in --demo")
     ap.add_argument("--fresh", action="store_true", help="ignore the cached learned constraints")
@@ -120,14 +122,16 @@ def main(argv: list[str] | None = None) -> int:
         task = resolve_task(a.task).for_robot_ref(a.robot)
     except InputError as e:
         return _bad_input(e)
-    if a.demo is not None and not a.demo.exists():
-        return _bad_input(f"{a.demo}: no such file")
+    for f in a.demo or ():
+        if not f.exists():
+            return _bad_input(f"{f}: no such file")
     if a.timeout_s <= 0:
         ap.error("--timeout-s must be positive")
     who = "" if a.robot is None else f"-{task.robot.name}"
     out = a.out or Path("runs") / f"{task.name}{who}-{time.strftime('%Y%m%d-%H%M%S')}"
     cfg = RunConfig(seed=a.seed, method=a.method, retimer=a.retimer, video=not a.no_video,
-                    planning_timeout_s=a.timeout_s, fresh=a.fresh, demo=None if a.demo is None else str(a.demo),
+                    planning_timeout_s=a.timeout_s, fresh=a.fresh, demo=None if not a.demo else str(a.demo[0]),
+                    more_demos=tuple(str(f) for f in (a.demo or [])[1:]),
                     moving_body=a.moving_body, reference_body=a.reference_body, record=a.record, export_ros2=a.export_ros2,
                     world_error_mm=a.world_error_mm, world_error_deg=a.world_error_deg, pose_scope=a.pose_constraint)
     prog = _Progress()

@@ -25,6 +25,7 @@ from pipeline.core.diskcache import DiskCache, digest
 from pipeline.core.sources import content_hash, import_closure
 
 __all__ = ["VERSION", "LearnSettings", "Learned", "cache_dir", "code_hash", "cache_key", "cached_learn",
+           "more_demonstrations",
            "learned_for_task"]
 
 log = logging.getLogger(__name__)
@@ -80,20 +81,22 @@ def code_hash(root: Path | None = None) -> str:
         return content_hash(files, root)
 
 
-def cache_key(demo_file: Path, task, settings: LearnSettings) -> str:
-    """The key of ``task``'s constraints learned from ``demo_file``: the demo's bytes, the code, the task
-    (its file, geometry and demonstration source: ``task.digest``) and the settings."""
+def cache_key(demo_file: Path, task, settings: LearnSettings, more_files=()) -> str:
+    """The key of ``task``'s constraints learned from ``demo_file`` (and ``more_files``): the demos' bytes,
+    the code, the task (its file, geometry and demonstration source: ``task.digest``) and the settings."""
     meta = json.dumps({"task": task.name, "task_digest": task.digest, "moving": settings.moving_body,
                        "reference": settings.reference_body, "seed": settings.seed,
                        "learn": asdict(settings.learn_config()), "version": VERSION}, sort_keys=True, default=str)
-    return digest(Path(demo_file).read_bytes(), code_hash(), meta, length=20)
+    more = [Path(f).read_bytes() for f in more_files]
+    return digest(Path(demo_file).read_bytes(), *more, code_hash(), meta, length=20)
 
 
 def cached_learn(learn_task, demo: Demonstration, demo_file: Path, settings: LearnSettings = LearnSettings(),
-                 progress=None) -> Learned:
-    """The learned constraints of ``learn_task`` from ``demo`` (loaded from ``demo_file``): from the cache
-    when the key matches (``settings.fresh`` ignores it), else learned now and cached."""
-    key = cache_key(demo_file, learn_task, settings)
+                 progress=None, more: tuple = ()) -> Learned:
+    """The learned constraints of ``learn_task`` from ``demo`` (loaded from ``demo_file``) and the further
+    ``(Demonstration, file)`` pairs ``more``: from the cache when the key matches (``settings.fresh``
+    ignores it), else learned now and cached."""
+    key = cache_key(demo_file, learn_task, settings, [f for _, f in more])
     cached = _LEARNED.path(key) / "learned.json"
     cached.parent.mkdir(parents=True, exist_ok=True)
     with open(cached.parent / ".lock", "a+b") as lock:
@@ -101,7 +104,7 @@ def cached_learn(learn_task, demo: Demonstration, demo_file: Path, settings: Lea
         if cached.exists() and not settings.fresh:
             return Learned(load_learned(cached), cached, f"reused the cached constraints ({cached.parent})")
         learned = learn(learn_task, demo, settings.learn_config(), np.random.default_rng(settings.seed),
-                        progress=progress)
+                        progress=progress, more=tuple(d for d, _ in more))
         learned.save(cached)
     return Learned(learned, cached, f"learned in {learned.timings_s['total']:.1f} s")
 
@@ -120,4 +123,9 @@ def learned_for_task(task, learned_file: Path | None = None, settings: LearnSett
         return Learned(load_learned(f), f, f"loaded from {f}")
     learn_task = task.learn_task
     demo = load_demonstration(task)
-    return cached_learn(learn_task, demo, demo_path(learn_task), settings, progress)
+    return cached_learn(learn_task, demo, demo_path(learn_task), settings, progress, more_demonstrations(task))
+
+
+def more_demonstrations(task) -> tuple:
+    """``(Demonstration, file)`` of each further demonstration of the task file (``[demo] more``)."""
+    return tuple((load_demonstration(task, spec=s), s.path) for s in task.more_demos)

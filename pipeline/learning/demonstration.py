@@ -325,16 +325,17 @@ def steadiest_point(T_ref_obj: np.ndarray, step: int = 4) -> tuple[np.ndarray, f
 
 def load_demonstration(task, path: Path | str | None = None, moving_body: str | None = None,
                        reference_body: str | None = None, fcfg: FilterConfig = FilterConfig(),
-                       acfg: AlignConfig = AlignConfig(), **read_kwargs) -> Demonstration:
+                       acfg: AlignConfig = AlignConfig(), spec=None, **read_kwargs) -> Demonstration:
     """Read a demo file and align it in the reference frame it was recorded in.
 
     Default: the task's own demonstration (its task file's ``[demo]``), which for a transfer task is its
     source task's, recorded relative to that task's reference frame (stud 0, compartment 0); the learned
     reference-frame constraints are then placed through the transfer task's own frame by the planner. A
     user's file (``path``) is taken as recorded for ``task`` itself, with the body names of the task file
-    unless ``moving_body``/``reference_body`` are given."""
+    unless ``moving_body``/``reference_body`` are given. ``spec`` (a DemoSpec of ``task.more_demos``): a
+    further demonstration, recorded like the first."""
     rec = task if path is not None else task.learn_task
-    spec = task.learn_task.demo
+    spec = task.learn_task.demo if spec is None else spec
     p = Path(path) if path is not None else spec.path
     try:
         take = mocap_io.read(p, **read_kwargs)

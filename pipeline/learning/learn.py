@@ -4,15 +4,14 @@ from __future__ import annotations
 import json
 import logging
 import time
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from mocap_io.atomic import atomic_write_text
 from pipeline.core.bullet import pb
 from tasks import build_scene
 from tasks.clearance import ClearanceEstimate, DemoContact, demo_contact, tightest_clearance
+from pipeline.learning.constraints import UNBOUNDED, GuidingChain, LearnedConstraints, load_learned
 from pipeline.learning.demonstration import Demonstration, steadiest_point
 from pipeline.core.errors import DemonstrationError, LearningError
 from pipeline.learning.exploration import ExplorationConfig, ExplorationWorkers, explore
@@ -20,14 +19,14 @@ from pipeline.learning.guiding import GuidingConfig, guiding_tsr
 from pipeline.learning.pose_constraint import RVDConfig, learn_pose_constraint
 from pipeline.learning.pose_evidence import EvidenceConfig, narrow_mask, pose_evidence
 from pipeline.learning.segmentation import segment
-from pipeline.core.tsr import TSR, tsr_from_dict, tsr_to_dict
+from pipeline.core.tsr import TSR
 
-__all__ = ["LearnConfig", "LearnedConstraints", "learn", "load_learned", "demo_clearance",
+# LearnedConstraints, GuidingChain and load_learned live in pipeline.learning.constraints; named here too,
+# where the stage that makes them is
+__all__ = ["LearnConfig", "LearnedConstraints", "GuidingChain", "learn", "load_learned", "demo_clearance",
            "learned_clearance_m", "examine_demonstration", "misplaced_message"]
 
 log = logging.getLogger(__name__)
-
-UNBOUNDED = TSR(np.eye(4), np.eye(4), np.array([[-np.inf, np.inf]] * 6))
 
 
 @dataclass(frozen=True)
@@ -44,105 +43,83 @@ class LearnConfig:
     evidence: EvidenceConfig = EvidenceConfig()
 
 
-@dataclass(frozen=True)
-class LearnedConstraints:
-    """What the planner needs, each field in the frame its name gives.
-
-    ``pose_constraint_world`` is the object's orientation constraint in the world frame (Section 4.1: the
-    orientations the demonstration held, measured against gravity). ``guiding_ref[i]`` is
-    ``((start, end), TSR or None)`` for segment i, its TSR in the reference object's frame (Section 4.4;
-    None: a free segment); place it in the world with ``tsr.in_frame(T_world_ref)``. ``T_ref_obj`` holds
-    the demonstrated object poses in the reference frame (N, 4, 4), ``ratios`` the feasible-sample ratio of
-    each (Section 4.2), ``smoothed`` and ``staircase`` the segmentation's fits (Section 4.3)."""
-
-    task: str
-    pose_constraint_world: TSR
-    segments: tuple
-    ratios: np.ndarray
-    smoothed: np.ndarray
-    staircase: np.ndarray
-    guiding_ref: tuple
-    times_s: np.ndarray
-    timings_s: dict
-    T_ref_obj: np.ndarray  # the demonstrated poses used (N, 4, 4)
-    meta: dict = field(default_factory=dict)
-    clearance_m: float | None = None  # the tightest clearance along the demonstration (tasks.clearance)
-
-    def to_dict(self) -> dict:
-        return {"task": self.task, "pose_constraint_world": tsr_to_dict(self.pose_constraint_world),
-                "segments": [list(s) for s in self.segments], "ratios": self.ratios.tolist(),
-                "smoothed": self.smoothed.tolist(), "staircase": self.staircase.tolist(),
-                "guiding_ref": [{"segment": list(s), "tsr": None if t is None else tsr_to_dict(t)}
-                                for s, t in self.guiding_ref],
-                "times_s": self.times_s.tolist(), "timings_s": self.timings_s,
-                "demonstrated_poses": [T.tolist() for T in self.T_ref_obj], "meta": self.meta,
-                "clearance_m": self.clearance_m}
-
-    def save(self, path) -> Path:
-        return atomic_write_text(path, json.dumps(self.to_dict(), indent=1))
-
-
-def load_learned(path) -> LearnedConstraints:
-    """A ``learned.json`` as :meth:`LearnedConstraints.save` writes it (files written before the fields
-    named their frames, with the keys ``pose_constraint`` and ``guiding``, are read too)."""
-    d = json.loads(Path(path).read_text())
-    return LearnedConstraints(
-        task=d["task"], pose_constraint_world=tsr_from_dict(d.get("pose_constraint_world", d.get("pose_constraint"))),
-        segments=tuple(tuple(s) for s in d["segments"]), ratios=np.array(d["ratios"]),
-        smoothed=np.array(d["smoothed"]), staircase=np.array(d["staircase"]),
-        guiding_ref=tuple((tuple(g["segment"]), None if g["tsr"] is None else tsr_from_dict(g["tsr"]))
-                          for g in d.get("guiding_ref", d.get("guiding"))),
-        times_s=np.array(d["times_s"]), timings_s=d["timings_s"], T_ref_obj=np.array(d["demonstrated_poses"]),
-        meta=d.get("meta", {}), clearance_m=d.get("clearance_m"))
-
-
 def learn(task, demo: Demonstration, cfg: LearnConfig = LearnConfig(), rng: np.random.Generator | None = None,
-          progress=None) -> LearnedConstraints:
-    """Learn the pose constraint and the guiding TSRs of ``task`` from ``demo``. Same rng seed, same result
-    (whatever the number of exploration workers)."""
+          progress=None, more: tuple = ()) -> LearnedConstraints:
+    """Learn the pose constraint and the guiding TSRs of ``task`` from ``demo`` (and the further
+    demonstrations ``more``). Same rng seed, same result (whatever the number of exploration workers).
+
+    Several demonstrations: the pose constraint is one Random Volume Descent over all their orientations,
+    so it keeps only the bounds every one of them supports (a second demonstration that turns the wheel
+    on its axle frees that turn; two that keep the cup upright keep it). Each demonstration is explored
+    under it and gives its own guiding chain; ``alternatives`` holds the further ones."""
     if rng is None:
         raise LearningError("learn() needs an explicit numpy.random.Generator (rng=np.random.default_rng(seed))")
+    demos = (demo,) + tuple(more)
     timings = {}
     t_start = time.perf_counter()
     with ExplorationWorkers(task, cfg.exploration) as workers:
         # the pose constraint (numpy) in a helper while this process measures the clearance (PyBullet), with
         # the generator's state handed back: the same draws as one after the other
-        R_world = np.einsum("ij,njk->nik", task.T_world_ref[:3, :3], demo.T_ref_obj[:, :3, :3])
+        R_world = np.einsum("ij,njk->nik", task.T_world_ref[:3, :3],
+                            np.concatenate([d.T_ref_obj[:, :3, :3] for d in demos]))
         pose_job = workers.run(_pose_constraint_job, R_world, rng, cfg.rvd) if cfg.pose_constraint else None
         workers.warm_up()
         t0 = time.perf_counter()
-        clear, contact = examine_demonstration(task, demo.T_ref_obj, scene=workers.scene)
-        if contact.misplaced:
-            raise DemonstrationError(misplaced_message(task, contact))
-        _require_reach_of_tight_ends(task, demo.T_ref_obj, clear)
+        clear, contact = _examine_all(task, demos, workers.scene)
         timings["clearance"] = time.perf_counter() - t0
         pose, timings["pose_constraint"] = UNBOUNDED, 0.0
         if pose_job is not None:
             pose, rng.bit_generator.state, timings["pose_constraint"] = pose_job.result()
+        runs = [_explore_one(task, d, pose, clear, cfg, rng, workers, progress if k == 0 else None, timings)
+                for k, d in enumerate(demos)]
         t0 = time.perf_counter()
-        seed = int(rng.integers(2 ** 31))
-        ex = explore(task, demo.T_ref_obj, pose, clear.clearance_m, cfg.exploration, seed=seed, progress=progress,
-                     workers=workers)
-        timings["exploration"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        seg = segment(ex.ratios, cfg.tv_lambda, cfg.k_max, cfg.rel_improvement)
-        timings["segmentation"] = time.perf_counter() - t0
-        _require_passage(task, ex.ratios, seg.segments, 1.0 - cfg.guiding.epsilon)
-        t0 = time.perf_counter()
-        evidence = _evidence(task, workers.scene, demo, pose, ex.ratios, seg.segments, cfg)
+        evidence = _evidence(task, workers.scene, demo, pose, runs[0][1].ratios, runs[0][2].segments, cfg)
         timings["pose_evidence"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    guiding = _guiding_chain(ex, seg.segments, demo.T_ref_obj, rng, cfg.guiding)
+    chains = [_guiding_chain(ex, sg.segments, d.T_ref_obj, rng, cfg.guiding) for d, (_, ex, sg) in zip(demos, runs)]
     timings["guiding"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - t_start  # wall time: the pose constraint ran beside the clearance
-    meta = {"seed_exploration": seed, "n_checks": ex.n_checks, "clearance": clear.as_dict(),
+    seed, ex, seg = runs[0]
+    meta = {"seed_exploration": seed, "n_checks": sum(r[1].n_checks for r in runs), "clearance": clear.as_dict(),
             "demo_contact": contact.as_dict(), "pose_evidence": [b.as_dict() for b in evidence],
             "exploration_wall_s": ex.wall_time_s, "exploration_processes": ex.n_processes, "k": seg.k, "source": demo.source,
-            "config": json.loads(json.dumps(asdict(cfg), default=float))}
+            "demonstrations": [d.source for d in demos], "config": json.loads(json.dumps(asdict(cfg), default=float))}
+    alternatives = tuple(GuidingChain(d.source, c, d.T_ref_obj, d.times_s, r[1].ratios)
+                         for d, c, r in zip(demos[1:], chains[1:], runs[1:]))
     return LearnedConstraints(task=task.name, pose_constraint_world=pose, segments=seg.segments, ratios=ex.ratios,
-                              smoothed=seg.smoothed, staircase=seg.staircase, guiding_ref=tuple(guiding),
+                              smoothed=seg.smoothed, staircase=seg.staircase, guiding_ref=chains[0],
                               times_s=demo.times_s, timings_s=timings, T_ref_obj=demo.T_ref_obj, meta=meta,
-                              clearance_m=clear.clearance_m)
+                              clearance_m=clear.clearance_m, alternatives=alternatives)
+
+
+def _examine_all(task, demos, scene) -> tuple[ClearanceEstimate, DemoContact]:
+    """The tightest clearance over every demonstration, and the first one's contact; a demonstration
+    inside the geometry is refused, and the first must reach a start or goal in a narrow place (the
+    others may show the passage elsewhere: at another stud)."""
+    found = []
+    for k, d in enumerate(demos):
+        clear, contact = examine_demonstration(task, d.T_ref_obj, scene=scene)
+        if contact.misplaced:
+            raise DemonstrationError(("" if k == 0 else f"{d.source}: ") + misplaced_message(task, contact))
+        if k == 0:
+            _require_reach_of_tight_ends(task, d.T_ref_obj, clear)
+        found.append((clear, contact))
+    return min((f[0] for f in found), key=lambda c: c.clearance_m), found[0][1]
+
+
+def _explore_one(task, demo: Demonstration, pose: TSR, clear: ClearanceEstimate, cfg: LearnConfig,
+                 rng: np.random.Generator, workers, progress, timings: dict) -> tuple:
+    """(exploration seed, exploration, segmentation) of one demonstration (Sections 4.2-4.3)."""
+    t0 = time.perf_counter()
+    seed = int(rng.integers(2 ** 31))
+    ex = explore(task, demo.T_ref_obj, pose, clear.clearance_m, cfg.exploration, seed=seed, progress=progress,
+                 workers=workers)
+    timings["exploration"] = timings.get("exploration", 0.0) + time.perf_counter() - t0
+    t0 = time.perf_counter()
+    seg = segment(ex.ratios, cfg.tv_lambda, cfg.k_max, cfg.rel_improvement)
+    timings["segmentation"] = timings.get("segmentation", 0.0) + time.perf_counter() - t0
+    _require_passage(task, ex.ratios, seg.segments, 1.0 - cfg.guiding.epsilon)
+    return seed, ex, seg
 
 
 def _guiding_chain(ex, segments, T_ref_demo: np.ndarray, rng: np.random.Generator, cfg: GuidingConfig) -> tuple:

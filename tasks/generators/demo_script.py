@@ -142,10 +142,11 @@ def _script(task: Task) -> list[Move]:
     if task.name == "unhang_tire":
         return [Move(translation([0, 0, z_exit + 0.006]), (1.6, 2.6), "line", 2, 0.0, True),
                 Move(demo_goal(task), (1.8, 2.8), "curve")]
-    if task.name == "hang_tire":
-        pre = make_pose(axis_angle_matrix([0.3, 1, 0], np.radians(1.5)), [0.001, 0.0008, z_exit + 0.014])
+    if task.name == "hang_tire":  # lined up with the goal's studs (a goal turned by a stud: the next one)
+        G = make_pose(task.T_ref_goal[:3, :3])
+        pre = G @ make_pose(axis_angle_matrix([0.3, 1, 0], np.radians(1.5)), [0.001, 0.0008, z_exit + 0.014])
         return [Move(pre, (1.6, 2.6), "curve"),
-                Move(translation([0, 0, z_exit + 0.002]), (0.6, 1.0), "line"),
+                Move(G @ translation([0, 0, z_exit + 0.002]), (0.6, 1.0), "line"),
                 Move(task.T_ref_goal, (1.6, 2.6), "line", 2, 0.0, True)]
     if task.name == "retrieve_cup":
         return [Move(translation([z_exit - 0.012, 0, 0.003]), (1.6, 2.6), "line", 2, 0.0, True),

@@ -10,6 +10,7 @@ world. The generator's ground truth goes to ``demo_truth.json``.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -23,10 +24,41 @@ from tasks.task import Task
 from tasks.generators.demo_capture import collision_episodes, mocap_take, tremor_and_drift, wobble
 from tasks.generators.demo_script import DemoConfig, SyntheticDemo, generator_clearance_m, noiseless_script_path, passage_exit
 
-__all__ = ["synthesize_demo", "write_demo", "noiseless_path", "DEMO_SEEDS"]
+__all__ = ["synthesize_demo", "write_demo", "noiseless_path", "DEMO_SEEDS", "SECOND_DEMOS", "second_demo_task",
+           "write_second_demo"]
 
 #: the seeds of the committed demonstrations
 DEMO_SEEDS = {"unhang_tire": 101, "hang_tire": 102, "remove_nut": 103, "insert_nut": 104, "retrieve_cup": 105}
+
+
+#: a second demonstration of three paper tasks, each in another style: (file beside demo.csv, seed, what
+#: differs). The pose constraint learned from both keeps only the bounds both support
+SECOND_DEMOS = {
+    "unhang_tire": ("demo_spun.csv", 201, "the wheel turned 75 deg about its axle while it is carried"),
+    "hang_tire": ("demo_next_stud.csv", 202, "the wheel hung on the studs turned by one stud (-72 deg)"),
+    "retrieve_cup": ("demo_other_side.csv", 205, "the cup carried upright out to the other side of the shelf"),
+}
+
+
+def second_demo_task(task_name: str) -> Task:
+    """The paper task as its second demonstration does it (:data:`SECOND_DEMOS`)."""
+    task = get_task(task_name)
+    if task_name == "unhang_tire":  # the carry ends turned about the wheel's own axle (its z)
+        return dataclasses.replace(task, T_ref_goal=task.T_ref_goal @ make_pose(rotvec_to_matrix([0, 0, np.radians(75)])))
+    if task_name == "hang_tire":  # the whole motion turned about the hub's axle (the reference z) by a stud
+        R = make_pose(rotvec_to_matrix([0, 0, np.radians(-72)]))
+        return dataclasses.replace(task, T_ref_start=R @ task.T_ref_start, T_ref_goal=R @ task.T_ref_goal)
+    if task_name == "retrieve_cup":  # out to the robot's left instead of its right, upright
+        return dataclasses.replace(task, T_ref_goal=make_pose(rotvec_to_matrix([0, 0, 0.9]), [-0.14, 0.13, 0.06]))
+    raise ValueError(f"no second demonstration of {task_name!r} (of {', '.join(SECOND_DEMOS)})")
+
+
+def write_second_demo(task_name: str, out_dir: Path, cfg: DemoConfig = DemoConfig()) -> Path:
+    """Synthesise and write the task's second demonstration (Motive 1.23 CSV) into ``out_dir``."""
+    name, seed, _ = SECOND_DEMOS[task_name]
+    demo = synthesize_demo(task_name, seed, cfg, task=second_demo_task(task_name))
+    return write_motive(demo.take, Path(out_dir) / name, version="1.23", units="mm", up="y",
+                        capture_start_time="2026-12-02 02.40.11.500 PM")
 
 
 def _pose_rows(T: np.ndarray) -> list:

@@ -53,7 +53,7 @@ def test_the_cache_reuses_relearns_and_learns_once_for_concurrent_runs(tmp_path,
     known = load_learned(ROOT / "tests" / "data" / "learned" / "hang_tire_seed1.json")
     calls = []
 
-    def fake_learn(task, demo, cfg, rng, progress=None):
+    def fake_learn(task, demo, cfg, rng, progress=None, more=()):
         calls.append(int(rng.integers(1 << 30)))
         time.sleep(0.3)  # long enough for the second thread to ask meanwhile
         return known
