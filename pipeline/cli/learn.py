@@ -29,6 +29,14 @@ __all__ = ["main"]
 tqdm.monitor_interval = 0
 
 
+def _demonstrations(task, a) -> tuple:
+    """The first demonstration and the further ones: the ``--demo`` files, else the task file's."""
+    demo = load_demonstration(task, a.demo and a.demo[0], a.moving_body, a.reference_body)
+    if a.demo:
+        return demo, tuple(load_demonstration(task, f, a.moving_body, a.reference_body) for f in a.demo[1:])
+    return demo, tuple(d for d, _ in more_demonstrations(task))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="lfd-learn", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -57,16 +65,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{task.name} is a transfer variant: learning from {learn_task.name}'s demonstration and scene")
     t0 = time.time()
     try:
-        demo = load_demonstration(task, a.demo and a.demo[0], a.moving_body, a.reference_body)
-        if a.demo:
-            more = tuple(load_demonstration(task, f, a.moving_body, a.reference_body) for f in a.demo[1:])
-        else:
-            more = tuple(d for d, _ in more_demonstrations(task))
+        demo, more = _demonstrations(task, a)
         print(f"demonstration: {len(demo)} poses, {demo.times_s[0]:.2f}-{demo.times_s[-1]:.2f} s of {demo.source}"
               + "".join(f"; and {len(d)} poses of {d.source}" for d in more))
-        cfg = LearnConfig()
-        cfg = replace(cfg, exploration=replace(cfg.exploration, n_workers=a.workers))
-
+        cfg = replace(LearnConfig(), exploration=replace(LearnConfig().exploration, n_workers=a.workers))
         with tqdm(total=len(demo), desc="exploring", unit="pose", dynamic_ncols=True, disable=None) as bar:
             L = learn(learn_task, demo, cfg, np.random.default_rng(a.seed),
                       progress=lambda done, total: bar.update(done - bar.n), more=more)
