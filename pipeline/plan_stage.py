@@ -19,7 +19,7 @@ from mocap_io.atomic import atomic_write_json, atomic_write_npz
 from mocap_io.transforms import inv_pose, wrap_near, wrap_to_pi
 from robots.kinematics import IKConfig
 from tasks import build_scene
-from tasks.reach import start_goal_configurations, why_unreachable
+from tasks.reach import require_grasp_outside, start_goal_configurations, why_unreachable
 from tasks.clearance import MIN_CLEARANCE_M, settle_free, tightest_clearance
 from tasks.scene import object_radius
 from pipeline.core.pose_scope import PoseScope, as_pose_scope, tilt_tsr
@@ -90,7 +90,9 @@ def _start_and_goals(task, scene, rng: np.random.Generator, n_goals: int, q_star
     if not sg["goal"]:
         raise PlanningError(f"{task.name}: no collision-free arm configuration holds the object at its goal pose: "
                             + why_unreachable(scene, task.T_world_goal, rng))
-    return (sg["start"][0] if q_start is None else q_start), (sg["goal"] if q_goals is None else q_goals)
+    q0 = sg["start"][0] if q_start is None else q_start
+    require_grasp_outside(scene, q0)  # the holding fingers are left out of every other check
+    return q0, (sg["goal"] if q_goals is None else q_goals)
 
 
 def _ik_functions(task, robot, checker):
@@ -132,8 +134,7 @@ def problem_for_task(task, scene, learned: LearnedConstraints | None, rng: np.ra
     must have been built ``with_robot=True``. ``q_start``/``q_goals`` override the IK (e.g. to give
     parallel planners the same problem). A start or goal outside the pose constraint raises, or with
     ``refuse_pose_violation=False`` is kept in ``pose_violation`` for the planners that do not keep it.
-    ``pose_scope`` (default: the task file's) says where the pose constraint holds
-    (:mod:`pipeline.core.pose_scope`)."""
+    ``pose_scope`` (default: the task file's): where the pose constraint holds (pipeline.core.pose_scope)."""
     robot, checker = scene.robot, scene.checker
     task = settled_task(task, scene)
     q_start, q_goals = _start_and_goals(task, scene, rng, n_goals, q_start, q_goals)
@@ -218,10 +219,9 @@ def _reach_ends(task, guiding: tuple, cons: tuple, outside: tuple | None = None)
     return tuple(out), ""
 
 
-#: how far (m + rad) a start or goal may lie outside the pose constraint (the planner's constraint tolerance)
-POSE_TOL = PlanningProblem.__dataclass_fields__["constraint_tol"].default
+#: how far (m + rad) a start or goal may lie outside the pose constraint (the planner's constraint tolerance);
 #: the six TSR dimensions, in the order of their bounds
-DIMS = ("x", "y", "z", "roll", "pitch", "yaw")
+POSE_TOL, DIMS = PlanningProblem.__dataclass_fields__["constraint_tol"].default, ("x", "y", "z", "roll", "pitch", "yaw")
 
 
 def _violation(task, what: str, T_world_obj: np.ndarray, cons: tuple) -> str:

@@ -116,6 +116,22 @@ class PyBulletArmChecker:
             p, quat = pb.multiplyTransforms(st[4], st[5], self._grasp[1], self._grasp[2], physicsClientId=self.client)
             pb.resetBasePositionAndOrientation(self.attached, p, quat, physicsClientId=self.client)
 
+    def holding_penetration(self, q: np.ndarray) -> tuple[str, float]:
+        """(link, depth m >= 0): the deepest that a link holding the object (the gripper's links and the
+        tool link, which every check leaves out against the object) goes into it at ``q``; ("", 0.0) when
+        none does. ``getClosestPoints`` ignores the collision filters, which is what this needs."""
+        if self.attached is None:
+            return "", 0.0
+        self.set_configuration(q)
+        r = self.robot
+        grip = [r.link_index[n] for n in (r.spec.gripper.links if r.spec.gripper else ())] + [r.tool_link]
+        worst = ("", 0.0)
+        for j in dict.fromkeys(grip):
+            for cp in pb.getClosestPoints(r.body, self.attached, 0.0, linkIndexA=j, physicsClientId=self.client):
+                if -cp[8] > worst[1]:
+                    worst = (self._name(r.body, j), -cp[8])
+        return worst
+
     def contacts(self, q: np.ndarray) -> list[Contact]:
         """All penetrating contacts deeper than the tolerance at configuration ``q``."""
         self.set_configuration(q)

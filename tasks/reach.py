@@ -10,9 +10,11 @@ import numpy as np
 from mocap_io.transforms import wrap_to_pi
 from robots.collision import PyBulletArmChecker
 from robots.kinematics import IKConfig
+from pipeline.core.errors import TaskFileError
 from tasks.scene import Scene
 
-__all__ = ["ReachReport", "joint_distance", "comfort", "start_goal_configurations", "track_path", "track_path_from_any",
+__all__ = ["ReachReport", "joint_distance", "comfort", "start_goal_configurations", "GRASP_PENETRATION_TOL_M",
+           "grasp_inside_object", "require_grasp_outside", "track_path", "track_path_from_any",
            "why_unreachable"]
 
 log = logging.getLogger(__name__)
@@ -45,6 +47,32 @@ def comfort(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, continuous: np.
     nc = ~continuous
     half = (upper[nc] - lower[nc]) / 2
     return float(np.min(1.0 - np.abs(q[nc] - (upper[nc] + lower[nc]) / 2) / half))
+
+
+#: how deep (m) a finger holding the object may sit in it: a grasp closes on the surface, a few tenths of a
+#: millimetre in; deeper is a grasp inside the object (a turned hand's fingers through a cup's handle)
+GRASP_PENETRATION_TOL_M = 0.002
+
+
+def grasp_inside_object(scene: Scene, q: np.ndarray) -> str:
+    """Why the grasp at ``q`` is impossible (a holding link that deep inside the object), or "". Planning and
+    execution leave the holding links out of the object's checks, so nothing else would notice."""
+    link, depth = scene.checker.holding_penetration(q)
+    if depth <= GRASP_PENETRATION_TOL_M:
+        return ""
+    task = scene.task
+    p = task.robot
+    key = f"[robots.{p.name}] T_tool_object" if p.T_tool_object is not None else "[grasp] T_tool_object"
+    return (f"{task.source or task.name}: {key}: the grasp puts {link} {depth * 1000:.2f} mm inside the "
+            f"{task.moving.name} (more than {GRASP_PENETRATION_TOL_M * 1000:g} mm): the fingers must close on its "
+            "surface; move or turn the grasp, or give the opening (opening_m) the fingers need")
+
+
+def require_grasp_outside(scene: Scene, q: np.ndarray) -> None:
+    """Raise :class:`TaskFileError` when the grasp at ``q`` puts a finger inside the object."""
+    why = grasp_inside_object(scene, q)
+    if why:
+        raise TaskFileError(why)
 
 
 def start_goal_configurations(scene: Scene, rng: np.random.Generator, n_solutions: int = 5,

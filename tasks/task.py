@@ -48,6 +48,7 @@ class RobotPlacement:
     robot: str = ""
     camera: "Camera | None" = None  # the overview for this robot (None: the task's)
     T_tool_object: np.ndarray | None = None  # this robot's own grasp (None: the task's)
+    opening_m: float | None = None  # this robot's own gripper opening at that grasp (None: the task's)
 
     @property
     def robot_ref(self) -> str:
@@ -135,7 +136,8 @@ class Task:
         for p in self.placements:
             if p.name == name:
                 T = self.T_tool_object if p.T_tool_object is None else p.T_tool_object
-                return replace(self, robot=p, camera=p.camera or self.camera, T_tool_object=T)
+                w = self.gripper_opening_m if p.opening_m is None else p.opening_m
+                return replace(self, robot=p, camera=p.camera or self.camera, T_tool_object=T, gripper_opening_m=w)
         where = self.source or self.name
         raise InputError(f"{where}: no base pose for robot {name!r} (this task places: "
                          f"{', '.join(self.robot_names)}); add a [robots.{name}] table with its base, or let "

@@ -193,6 +193,9 @@ def _robot(t: _Table, file: Path, name: str | None = None) -> RobotPlacement:
         raise t.err("file", f"{ref} is robot {spec.name!r}, not {name!r}")
     T = sub_pose(t, "base", identity=True)
     grasp = sub_pose(t, "T_tool_object") if t.name.startswith("robots.") else None  # its own grasp
+    opening = t.get("opening_m", float) if t.name.startswith("robots.") else None
+    if opening is not None and not 0.0 <= opening <= 0.2:
+        raise t.err("opening_m", f"{opening} m is outside 0..0.2 m")
     jt = t.sub("joints")
     joints = {}
     if jt is not None:
@@ -206,7 +209,7 @@ def _robot(t: _Table, file: Path, name: str | None = None) -> RobotPlacement:
             joints[j] = v
         jt.done()
     t.done()
-    return RobotPlacement(name, T, joints, ref or "", T_tool_object=grasp)
+    return RobotPlacement(name, T, joints, ref or "", T_tool_object=grasp, opening_m=opening)
 
 
 def _robot_camera(p: RobotPlacement, T_world_focus: np.ndarray) -> Camera:
@@ -228,11 +231,13 @@ def _placements(root: _Table, file: Path, opening_m: float) -> tuple[RobotPlacem
                 raise others.err(name, f"robot {name!r} is already placed by [robot]")
             out.append(_robot(others.sub(name), file, name))
         others.done()
-    for p in out:
+    for k, p in enumerate(out):
         g = resolve_robot(p.robot_ref).gripper
-        if g is not None and opening_m > g.max_opening_m + 1e-9:
-            raise TaskFileError(f"{file}: [grasp] opening_m: {opening_m} m is wider than robot {p.name}'s gripper "
-                                f"opens ({g.max_opening_m} m)")
+        w, key = (opening_m, "[grasp]") if p.opening_m is None else (p.opening_m, f"[robots.{p.name}]")
+        if g is not None and w > g.max_opening_m + 1e-9:
+            hint = f"; give it its own opening_m and T_tool_object in [robots.{p.name}]" if key == "[grasp]" and k else ""
+            raise TaskFileError(f"{file}: {key} opening_m: {w} m is wider than robot {p.name}'s gripper "
+                                f"opens ({g.max_opening_m} m){hint}")
     return tuple(out)
 
 

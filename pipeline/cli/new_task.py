@@ -28,7 +28,7 @@ from mocap_io.transforms import make_pose, rpy_to_matrix
 from pipeline.core.bullet import pb
 from tasks import build_scene, resolve_task, with_demo_endpoints
 from tasks.meshes import UNITS_M, load_body, read_parts
-from tasks.reach import start_goal_configurations
+from tasks.reach import grasp_inside_object, start_goal_configurations
 from pipeline.learning.demonstration import align, load_demonstration, static_pose
 from pipeline.core.errors import PipelineError
 from pipeline.cli.show_task import picture
@@ -154,7 +154,7 @@ def _grasp_candidates(T_world_ref: np.ndarray, T_ref_path: np.ndarray, moving: t
 
 def _reachable_grasp(task_file: Path, candidates: list) -> int | None:
     """The first candidate grasp with which the task's robot holds the object at the start and at the goal
-    with a collision-free IK solution (a few IK tries each), or None."""
+    with a collision-free IK solution (a few IK tries each), its fingers not inside the object, or None."""
     task = resolve_task(task_file)
     demo = load_demonstration(task)
     task = with_demo_endpoints(task, demo.T_ref_obj)
@@ -167,7 +167,7 @@ def _reachable_grasp(task_file: Path, candidates: list) -> int | None:
             scene.checker.T_tool_object = T
             scene.robot.set_gripper(opening)
             sg = start_goal_configurations(scene, rng, n_solutions=1, max_tries=6)
-            if sg["start"] and sg["goal"]:
+            if sg["start"] and sg["goal"] and not grasp_inside_object(scene, sg["start"][0]):
                 return k
     finally:
         pb.disconnect(client)

@@ -21,12 +21,16 @@ from tasks import TASK_NAMES, RobotPlacement, resolve_task, with_demo_endpoints
 from pipeline.placement import PlacementConfig, place_robot
 
 
-def placement_table(T: np.ndarray, robot_file: str = "", T_tool_object: np.ndarray | None = None) -> dict:
-    """The task file's ``[robots.<name>]`` table: the base (and the robot file, and its own grasp)."""
+def placement_table(T: np.ndarray, robot_file: str = "", T_tool_object: np.ndarray | None = None,
+                    opening_m: float | None = None) -> dict:
+    """The task file's ``[robots.<name>]`` table: the base (and the robot file, and its own grasp and
+    opening)."""
     table = {"file": robot_file} if robot_file else {}
     table["base"] = toml_item(pose_text(T, digits=4))
     if T_tool_object is not None:
         table["T_tool_object"] = toml_item(pose_text(T_tool_object, digits=4))
+    if opening_m is not None:
+        table["opening_m"] = float(opening_m)
     return table
 
 
@@ -71,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {task.name}: no base pose in the search reaches the start, the passage and the goal for "
               f"{spec.name}", file=sys.stderr)
         return 1
-    table = placement_table(res.T_world_base, ref, t.robot.T_tool_object)
+    table = placement_table(res.T_world_base, ref, t.robot.T_tool_object, t.robot.opening_m)
     print(f"chosen (comfort {res.comfort:.2f}, median planning time {res.median_plan_s:.2f} s):\n\n"
           f"{placement_text(spec.name, table)}")
     if a.write:

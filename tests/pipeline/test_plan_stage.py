@@ -185,3 +185,24 @@ def test_the_cup_stays_upright_under_every_scope(learned_dir):
         dense = np.concatenate([P[k] + np.linspace(0, 1, 20)[:, None] * (P[k + 1] - P[k]) for k in range(len(P) - 1)])
         tilt = [np.degrees(np.arccos(np.clip(object_pose(tp.problem, q)[2, 2], -1, 1))) for q in dense]
         assert max(tilt) <= task.tilt_limit_deg, (scope, max(tilt))
+
+
+def test_a_grasp_whose_fingers_enter_the_object_is_refused_with_the_depth(learned_dir):
+    """retrieve_cup_obstacle's Panda grasp, a quarter turn about the approach, closed to the PR2's 15 mm:
+    both fingers 14.75 mm inside the cup's handle, refused naming the key and the depth. With its own 70 mm
+    opening (the shipped file) the fingers pinch the handle from outside and the task plans."""
+    from pipeline.core.errors import TaskFileError
+    from pipeline.learning.learn import load_learned
+    from pipeline.planning import CBiRRTConfig, PlanStatus
+    from pipeline.plan_stage import plan_task
+    from tasks import get_task, with_demo_endpoints
+
+    learned = load_learned(learned_dir("retrieve_cup") / "retrieve_cup" / "learned.json")
+    task = with_demo_endpoints(get_task("retrieve_cup_obstacle").for_robot("panda"), learned.T_ref_obj)
+    assert task.gripper_opening_m == pytest.approx(0.070) and task.robot.opening_m == pytest.approx(0.070)
+    closed = replace(task, gripper_opening_m=0.015)
+    with pytest.raises(TaskFileError, match=r"\[robots.panda\] T_tool_object: the grasp puts panda/panda_(left|right)finger "
+                                            r"14\.7\d mm inside the cup"):
+        plan_task(closed, learned, cfg=replace(CBiRRTConfig(), timeout_s=30.0), seed=0)
+    res = plan_task(task, learned, cfg=replace(CBiRRTConfig(), timeout_s=30.0), seed=0).result
+    assert res.status is PlanStatus.SUCCESS, res.reason

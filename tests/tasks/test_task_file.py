@@ -139,6 +139,9 @@ BAD = [  # (what to replace in the peg's task file, with what, what the error na
     ('[demo]', '[demo', "not valid TOML"),
     ('[demo]', '[learning]\npose_constraint = "loose"\n\n[demo]', "[learning] pose_constraint: 'loose' is not one of"),
     ('[demo]', '[learning]\npose_kept = "task"\n\n[demo]', "[learning] pose_kept: unknown key"),
+    ('[demo]', '[robots.panda]\nbase = {}\nopening_m = 0.5\n\n[demo]', "[robots.panda] opening_m: 0.5 m is outside"),
+    ('[demo]', '[robots.panda]\nbase = {}\nopening_m = 0.085\n\n[demo]',
+     "[robots.panda] opening_m: 0.085 m is wider than robot panda's gripper opens (0.08 m)"),
 ]
 
 
