@@ -31,7 +31,7 @@ from pipeline.execution.retiming import RetimeConfig, Retimer, Trajectory, retim
 from pipeline.core.sources import git_commit
 
 __all__ = ["RunStage", "RunConfig", "PlanningSummary", "RetimingSummary", "ExecutionSummary", "RunReport",
-           "run_task"]
+           "run_task", "motion_beside_demo", "path_length_m", "kept_on_every_edge"]
 
 log = logging.getLogger(__name__)
 
@@ -125,6 +125,8 @@ class RunReport:
     retiming: RetimingSummary | None = None
     execution: ExecutionSummary | None = None
     learned_cache: str = ""
+    # the robot's motion beside the demonstration's: durations (s) and the object's path lengths (m)
+    motion: dict = field(default_factory=dict)
 
 
 class _Clock:
@@ -286,6 +288,7 @@ def run_task(task_spec: str | Path | Task, out_dir: Path, cfg: RunConfig = RunCo
         task = with_demo_endpoints(task, learned.T_ref_obj, demo.T_tool_object)
         clock.start(RunStage.PLAN)
         traj, planned = _plan_and_retime(task, learned, cfg, out, rep, clock, say)
+        rep.motion = motion_beside_demo(learned, traj.duration_s, planned[1])
         clock.start(RunStage.EXECUTE)
         _execute(task, learned, traj, planned, cfg, out, rep, clock, say, bar)
         rep.success = True
@@ -305,6 +308,24 @@ def run_task(task_spec: str | Path | Task, out_dir: Path, cfg: RunConfig = RunCo
         atomic_write_json(out / "report.json", asdict(rep))
         _write_page(rep, learned, out)
     return rep
+
+
+def path_length_m(T: np.ndarray) -> float:
+    """The length (m) of the polyline through the translations of poses (N, 4, 4)."""
+    P = np.asarray(T)[:, :3, 3]
+    return float(np.linalg.norm(np.diff(P, axis=0), axis=1).sum()) if len(P) > 1 else 0.0
+
+
+def motion_beside_demo(learned, trajectory_s: float, T_world_obj_traj: np.ndarray) -> dict:
+    """The robot's motion time and the object's path length in task space, beside the demonstration's
+    (the poses learning used), and their ratios."""
+    t = learned.times_s
+    demo_s = float(t[-1] - t[0]) if len(t) > 1 else 0.0
+    robot_m, demo_m = path_length_m(T_world_obj_traj), path_length_m(learned.T_ref_obj)
+    return {"trajectory_s": round(float(trajectory_s), 3), "demo_duration_s": round(demo_s, 3),
+            "duration_ratio": round(trajectory_s / demo_s, 3) if demo_s > 0 else None,
+            "object_path_m": round(robot_m, 4), "demo_path_m": round(demo_m, 4),
+            "path_ratio": round(robot_m / demo_m, 3) if demo_m > 0 else None}
 
 
 def _write_page(rep: RunReport, learned, out: Path) -> None:

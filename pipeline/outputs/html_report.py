@@ -86,6 +86,10 @@ def _numbers_section(rep) -> str:
         for k, x in (r.limit_ratios or {}).items():
             label = "position beyond the limits (rad)" if k == "position_excess_rad" else f"largest {k} / limit"
             rows.append(["retiming", label, x])
+    labels = {"trajectory_s": "robot's motion (s)", "demo_duration_s": "demonstration (s)",
+              "duration_ratio": "motion / demonstration", "object_path_m": "object's path, robot (m)",
+              "demo_path_m": "object's path, demonstration (m)", "path_ratio": "path / demonstration's"}
+    rows += [["motion", labels.get(k, k), "" if v is None else v] for k, v in (getattr(rep, "motion", None) or {}).items()]
     if rep.execution is not None and rep.execution.metrics is not None:
         m = rep.execution.metrics
         for k in ("goal_error_mm", "goal_error_deg", "rest_error_mm", "rest_error_deg", "max_penetration_mm",

@@ -19,3 +19,21 @@ def test_any_exception_in_a_stage_sets_failed_stage(tmp_path, monkeypatch):
     rep = json.loads((tmp_path / "run" / "report.json").read_text())
     assert rep["failed_stage"] == "demonstration" and not rep["success"]
     assert rep["reason"] == "RuntimeError: the reader broke"
+
+
+def test_the_motion_is_reported_beside_the_demonstration():
+    """Durations and the object's path lengths: a robot path of 0.3 m (a 0.1 m detour) in 4 s beside a
+    straight 0.2 m demonstration of 8 s."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from mocap_io.transforms import translation
+    from pipeline.run import motion_beside_demo, path_length_m
+    demo = np.array([translation([x, 0.0, 0.0]) for x in np.linspace(0.0, 0.2, 21)])
+    robot = np.array([translation(p) for p in ([0, 0, 0], [0.1, 0.05, 0], [0.2, 0, 0])])
+    assert path_length_m(demo) == pytest.approx(0.2) and path_length_m(demo[:1]) == 0.0
+    m = motion_beside_demo(SimpleNamespace(times_s=np.linspace(1.0, 9.0, 21), T_ref_obj=demo), 4.0, robot)
+    assert m["trajectory_s"] == 4.0 and m["demo_duration_s"] == 8.0 and m["duration_ratio"] == 0.5
+    assert m["object_path_m"] == pytest.approx(2 * np.hypot(0.1, 0.05), abs=1e-4) and m["demo_path_m"] == 0.2
+    assert m["path_ratio"] == pytest.approx(m["object_path_m"] / 0.2, abs=1e-3)

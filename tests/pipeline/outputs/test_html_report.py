@@ -73,7 +73,8 @@ def test_the_run_page_plays_its_video_in_chromium(tmp_path, capsys):
     assert (tmp_path / "page.png").stat().st_size > 20_000
     text = html.read_text()
     for word in ("retrieve_cup", "pr2", "guiding TSR", "Pose constraint", "Stage timings", "report.json",
-                 "What each bound of the pose constraint comes from", "pose constraint held"):
+                 "What each bound of the pose constraint comes from", "pose constraint held",
+                 "motion / demonstration", "path / demonstration"):
         assert word in text
     # the cup's tilt bounds: the shelf stops a tilt in the passage, nothing stops it outside
     assert text.count("the geometry in the passage; habit outside it") == 2, text
