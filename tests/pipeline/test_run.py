@@ -37,3 +37,14 @@ def test_the_motion_is_reported_beside_the_demonstration():
     assert m["trajectory_s"] == 4.0 and m["demo_duration_s"] == 8.0 and m["duration_ratio"] == 0.5
     assert m["object_path_m"] == pytest.approx(2 * np.hypot(0.1, 0.05), abs=1e-4) and m["demo_path_m"] == 0.2
     assert m["path_ratio"] == pytest.approx(m["object_path_m"] / 0.2, abs=1e-3)
+
+
+def test_the_retimed_corridor_keeps_only_what_every_edge_kept():
+    """A path that keeps the pose constraint only in the passage (or a race won without it) gives the
+    retimed path no pose constraint to keep; one that kept it everywhere keeps it."""
+    from pipeline.run import kept_on_every_edge
+    pose, tilt, tsr = object(), object(), object()
+    assert kept_on_every_edge((pose,), [(pose, tsr), (pose,), (pose, tsr)]) == (pose,)
+    assert kept_on_every_edge((pose,), [(pose, tsr), (tilt,), (tilt,)]) == ()
+    assert kept_on_every_edge((pose, tilt), [(pose, tilt), (tilt,)]) == (tilt,)
+    assert kept_on_every_edge((pose,), None) == () and kept_on_every_edge((pose,), []) == ()
