@@ -19,7 +19,8 @@ from tasks import TASK_NAMES, resolve_task
 FIELDS = ["robot", "task", "seed", "retimer", "success", "failed_stage", "reason", "demonstration_s", "learn_s", "plan_s",
           "retime_s", "execute_s", "total_s", "trajectory_s", "v_ratio", "a_ratio", "goal_error_mm", "goal_error_deg",
           "rest_error_mm", "rest_displacement_mm", "max_penetration_mm", "penetration_moving_mm", "penetration_holding_mm",
-          "penetration_released_mm", "max_tilt_deg", "max_tracking_error_rad", "cpu_steal", "commit"]
+          "penetration_released_mm", "max_tilt_deg", "max_tracking_error_rad", "duration_ratio", "path_ratio",
+          "cpu_steal", "commit"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,6 +67,7 @@ def main(argv: list[str] | None = None) -> int:
                                   for ph in ("moving", "holding", "released")},
                                max_tilt_deg=m.get("max_tilt_deg"),
                                max_tracking_error_rad=m.get("max_tracking_error_rad"),
+                               **{k: (rep.get("motion") or {}).get(k) for k in ("duration_ratio", "path_ratio")},
                                cpu_steal=steal_share(c0, cpu_times()), commit=git_commit())
                     rows.append(row)
                     buf = io.StringIO()
