@@ -15,7 +15,8 @@ setup(
     python_requires=">=3.11",
     packages=find_packages(include=["pipeline", "pipeline.*", "robots", "robots.*", "tasks", "tasks.*", "mocap_io"]),
     package_data={
-        "tasks": ["*/task.toml", "*/demo*.csv", "*/demo_truth.json", "models/*.obj", "examples/*/*", "beyond/*/*.toml"],
+        "tasks": ["*/task.toml", "*/demo*.csv", "*/demo_truth.json", "models/*.obj", "examples/*/*", "beyond/*/*.toml",
+                  "beyond/README.md"],
         "robots": ["*.toml", "data/*.json", "data/*.npz"],
         "pipeline.benchmarks": ["data/*.json"],
         "tasks.templates": ["*.toml"],
