@@ -89,7 +89,7 @@ def _screen(task, focus: np.ndarray, cfg: PlacementConfig, rng: np.random.Genera
             robot.set_base(T_base)
             scene.checker = PyBulletArmChecker(robot, scene.env, scene.moving, task.T_tool_object,
                                                scene.penetration_tol_m, names=scene.names)
-            sg = start_goal_configurations(scene, rng, n_solutions=2, max_tries=8)
+            sg = start_goal_configurations(scene, rng, n_solutions=2, max_tries=8, escalate=0)
             if sg["start"] and sg["goal"]:
                 L = robot.limits
                 score = min(comfort(sg[w][0], L.lower, L.upper, L.continuous) for w in ("start", "goal"))

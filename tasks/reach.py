@@ -75,16 +75,25 @@ def require_grasp_outside(scene: Scene, q: np.ndarray) -> None:
         raise TaskFileError(why)
 
 
+#: how many times ``max_tries`` more IK tries a start or goal gets when the first ones found no solution
+ESCALATE = 3
+
+
 def start_goal_configurations(scene: Scene, rng: np.random.Generator, n_solutions: int = 5,
-                              max_tries: int = 40) -> dict[str, list[np.ndarray]]:
+                              max_tries: int = 40, escalate: int | None = None) -> dict[str, list[np.ndarray]]:
     """Distinct collision-free IK solutions of the task's start and goal object poses, the most
-    comfortable first (largest distance of any joint from its limits)."""
+    comfortable first (largest distance of any joint from its limits). Where ``max_tries`` find none (a
+    pose at the edge of the arm's collision-free reach, where most solutions put the upper arm into the
+    torso), ``escalate`` (default ``ESCALATE``) times as many more are tried before the pose counts as
+    unreachable; searches over many candidates (bases, grasps) pass 0."""
     task, robot, checker = scene.task, scene.robot, scene.checker
     out = {}
     for what, T_obj in (("start", task.T_world_start), ("goal", task.T_world_goal)):
         T_tool = task.tool_pose_for_object(T_obj)
         sols: list[np.ndarray] = []
-        for _ in range(max_tries):
+        for k in range(max_tries * (1 + (ESCALATE if escalate is None else escalate))):
+            if k >= max_tries and sols:
+                break
             r = robot.ik(T_tool, rng, cfg=IKConfig(max_restarts=5))
             if r.success and not checker.in_collision(r.q):
                 if all(joint_distance(r.q, s, robot.limits.continuous) > 0.1 for s in sols):

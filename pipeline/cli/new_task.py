@@ -166,7 +166,7 @@ def _reachable_grasp(task_file: Path, candidates: list) -> int | None:
             scene.task = replace(task, T_tool_object=T)
             scene.checker.T_tool_object = T
             scene.robot.set_gripper(opening)
-            sg = start_goal_configurations(scene, rng, n_solutions=1, max_tries=6)
+            sg = start_goal_configurations(scene, rng, n_solutions=1, max_tries=6, escalate=0)
             if sg["start"] and sg["goal"] and not grasp_inside_object(scene, sg["start"][0]):
                 return k
     finally:
