@@ -1,7 +1,6 @@
 """The plan stage: a task, its scene and its learned constraints become a :class:`PlanningProblem`, which
 the planners of :mod:`pipeline.planning` solve (or the Section 6 race, here because it starts its entrants
-on the task). The run (:mod:`pipeline.run`), ``scripts/plan.py`` and the benchmarks all plan through
-:func:`plan_task`.
+on the task). The run (:mod:`pipeline.run`), ``scripts/plan.py`` and the benchmarks plan through :func:`plan_task`.
 """
 from __future__ import annotations
 
@@ -27,7 +26,7 @@ from pipeline.core.processes import helper_context
 from pipeline.core.errors import PipelineError, PlanningError
 from pipeline.learning.learn import LearnedConstraints
 from pipeline.planning import CBiRRTConfig, PlanningProblem, PlanResult, PlanStatus
-from pipeline.planning.api import Method, as_method, is_applicable, not_applicable, plan, validated
+from pipeline.planning.api import Method, as_method, is_applicable, not_applicable, plan, uses_pose_constraint, validated
 
 __all__ = ["TaskPlan", "problem_for_task", "orientation_constraints", "nearest_chain", "END_WEIGHTS", "tilt_requirement", "plan_task", "race", "RACE_ENTRANTS",
            "plan_summary", "write_plan"]
@@ -306,15 +305,13 @@ def _entrant(task, learned, method: Method, cfg: CBiRRTConfig, seed: int, q_star
         kept = [[any(c is p for c in e) for p in cons] for e in (res.edge_constraints or ())]
         out.put((method, res.status, None if res.path is None else res.path.tolist(), res.time_s, res.reason,
                  res.stats, kept))
-    except PipelineError as e:  # a reason for the user (a goal outside the pose constraint)
-        out.put((method, PlanStatus.FAILURE, None, 0.0, str(e), {}, []))
-    except Exception as e:  # noqa: BLE001 - report any failure of the child to the parent
-        out.put((method, PlanStatus.FAILURE, None, 0.0, f"{type(e).__name__}: {e}", {}, []))
+    except Exception as e:  # noqa: BLE001 - any failure of the child goes to the parent; a PipelineError as it says
+        why = str(e) if isinstance(e, PipelineError) else f"{type(e).__name__}: {e}"
+        out.put((method, PlanStatus.FAILURE, None, 0.0, why, {}, []))
 
 
 def _first_success(procs, out, deadline: float):
-    """(winner, reasons): the first successful entrant's (method, path, time, stats, kept constraints), or
-    None and every entrant's reason."""
+    """(winner, reasons): the first success's (method, path, time, stats, kept constraints), or None; reasons."""
     reasons = {}
     while len(reasons) < len(procs) and time.perf_counter() < deadline:
         try:
@@ -335,22 +332,25 @@ def race(task, learned: LearnedConstraints | None, problem: PlanningProblem, rng
     the first valid path. The learned constraints may exclude every solution (a wrong demonstration); the
     conventional planner is probabilistically complete, the guided one fast: together, both.
 
-    Each entrant runs in its own process (started by :func:`pipeline.core.processes.helper_context`; each
-    builds its own PyBullet client) on the task, the learned constraints and the problem's start and goal configurations; its path is validated
-    in the child. Returns the first success, or every entrant's reason when all fail."""
+    Each entrant runs in its own process (:func:`pipeline.core.processes.helper_context`, its own PyBullet
+    client) on the task, the learned constraints and the problem's start and goal configurations; its path
+    is validated in the child. An entrant that keeps the pose constraint on a problem whose start or goal
+    violates it is not started: its reason is the problem's. Returns the first success, or every reason."""
     entrants = [m for m in entrants if is_applicable(problem, m)]
     t0 = time.perf_counter()
     ctx = helper_context()
     out = ctx.Queue()
     seeds = rng.integers(0, 2**31 - 1, len(entrants))
+    refused = {m: problem.pose_violation for m in entrants if problem.pose_violation and uses_pose_constraint(m)}
     procs = [ctx.Process(target=_entrant, daemon=True,
                          args=(task, learned, m, cfg, int(s),
                                problem.q_start.tolist(), [g.tolist() for g in problem.q_goals], out, pose_scope))
-             for m, s in zip(entrants, seeds)]
+             for m, s in zip(entrants, seeds) if m not in refused]
     for p in procs:
         p.start()
     try:  # children have their own time limit; the deadline is a safety net
         winner, reasons = _first_success(procs, out, t0 + cfg.timeout_s + 60.0)
+        reasons = {**refused, **reasons}
     finally:
         for p in procs:
             if p.is_alive():
