@@ -171,9 +171,9 @@ def nearest_chain(task, learned: LearnedConstraints):
     is the demonstration that went where the task goes, and choosing it costs no planning time."""
     best, best_cost = None, np.inf
     for c in learned.chains():
-        g = [None if t is None else t.in_frame(task.T_world_ref) for _, t in c.guiding_ref]
-        cost = sum(0.0 if t is None else float(np.linalg.norm(END_WEIGHTS * t.displacement(T)))
-                   for t, T in ((g[0], task.T_world_start), (g[-1], task.T_world_goal)))
+        ends = ((c.guiding_ref[0][1], task.T_world_start), (c.guiding_ref[-1][1], task.T_world_goal))
+        cost = sum(0.0 if t is None else float(np.linalg.norm(END_WEIGHTS * t.in_frame(task.T_world_ref).displacement(T)))
+                   for t, T in ends)
         if cost < best_cost - 1e-9:
             best, best_cost = c, cost
     if len(learned.alternatives):
@@ -367,8 +367,6 @@ def race(task, learned: LearnedConstraints | None, problem: PlanningProblem, rng
     # the orientation constraints on the edges where the winner kept them (the same problem's, by position)
     cons = tuple(problem.constraints)
     edge_cons = tuple(tuple(c for c, k in zip(cons, ks) if k) for ks in kept)
-    if len(edge_cons) != len(path) - 1:
-        edge_cons = tuple([()] * (len(path) - 1))
     others = {str(m): reasons.get(m, f"stopped when {method} won") for m in entrants if m != method}
     return PlanResult(PlanStatus.SUCCESS, path, dt, {"winner": str(method), "winner_time_s": t, "entrants": names,
                                                      "others": others, "winner_stats": stats},

@@ -166,10 +166,16 @@ def _learning(t: _Table | None, inherited: str) -> str:
     return scope
 
 
-def _grasp(t: _Table, demo: DemoSpec | None) -> tuple[np.ndarray | None, float]:
-    opening = t.get("opening_m", float, required=True)
-    if not 0.0 <= opening <= 0.2:
+def _opening(t: _Table, required: bool) -> float | None:
+    """``opening_m`` of ``[grasp]`` or ``[robots.<name>]``: the gripper's opening, 0 to 0.2 m."""
+    opening = t.get("opening_m", float, required=required)
+    if opening is not None and not 0.0 <= opening <= 0.2:
         raise t.err("opening_m", f"{opening} m is outside 0..0.2 m")
+    return opening
+
+
+def _grasp(t: _Table, demo: DemoSpec | None) -> tuple[np.ndarray | None, float]:
+    opening = _opening(t, required=True)
     T = sub_pose(t, "T_tool_object")
     t.done()
     if T is None and (demo is None or demo.hand_body is None):
@@ -193,9 +199,7 @@ def _robot(t: _Table, file: Path, name: str | None = None) -> RobotPlacement:
         raise t.err("file", f"{ref} is robot {spec.name!r}, not {name!r}")
     T = sub_pose(t, "base", identity=True)
     grasp = sub_pose(t, "T_tool_object") if t.name.startswith("robots.") else None  # its own grasp
-    opening = t.get("opening_m", float) if t.name.startswith("robots.") else None
-    if opening is not None and not 0.0 <= opening <= 0.2:
-        raise t.err("opening_m", f"{opening} m is outside 0..0.2 m")
+    opening = _opening(t, required=False) if t.name.startswith("robots.") else None
     jt = t.sub("joints")
     joints = {}
     if jt is not None:

@@ -118,7 +118,7 @@ def _explore_one(task, demo: Demonstration, pose: TSR, clear: ClearanceEstimate,
     t0 = time.perf_counter()
     seg = segment(ex.ratios, cfg.tv_lambda, cfg.k_max, cfg.rel_improvement)
     timings["segmentation"] = timings.get("segmentation", 0.0) + time.perf_counter() - t0
-    _require_passage(task, ex.ratios, seg.segments, 1.0 - cfg.guiding.epsilon)
+    _require_passage(task, ex.ratios, seg.segments, cfg.guiding.epsilon)
     return seed, ex, seg
 
 
@@ -128,7 +128,7 @@ def _guiding_chain(ex, segments, T_ref_demo: np.ndarray, rng: np.random.Generato
     ratio is at most 1 - epsilon, None (free) elsewhere; adjacent TSRs share their hand-over pose."""
     guiding, stand_in = [], {}
     for (s, e) in segments:
-        if float(np.mean(ex.ratios[s:e])) > 1.0 - cfg.epsilon:
+        if _is_free(ex.ratios, s, e, cfg.epsilon):
             guiding.append(((s, e), None))
             continue
         core, conn, allS = [], [], []
@@ -142,12 +142,15 @@ def _guiding_chain(ex, segments, T_ref_demo: np.ndarray, rng: np.random.Generato
     return tuple(_overlap_at_handovers(guiding, stand_in))
 
 
+def _is_free(ratios: np.ndarray, s: int, e: int, epsilon: float) -> bool:
+    """Is segment [s, e) free (mean feasible ratio above 1 - epsilon, Section 4.4): no guiding TSR?"""
+    return float(np.mean(ratios[s:e])) > 1.0 - epsilon
+
+
 def _evidence(task, scene, demo: Demonstration, pose: TSR, ratios: np.ndarray, segments, cfg: LearnConfig) -> tuple:
     """The evidence for each bound of the pose constraint (:mod:`pipeline.learning.pose_evidence`), probed
     at the demonstrated poses of the segments that will be guided."""
-    free = 1.0 - cfg.guiding.epsilon
-    narrow = narrow_mask(len(ratios), [((s, e), None if float(np.mean(ratios[s:e])) > free else True)
-                                       for s, e in segments])
+    narrow = narrow_mask(len(ratios), [(s, e) for s, e in segments if not _is_free(ratios, s, e, cfg.guiding.epsilon)])
     T_world = np.einsum("ij,njk->nik", task.T_world_ref, demo.T_ref_obj)
     ev = pose_evidence(scene.object_in_collision, T_world, pose, narrow, cfg.evidence)
     for b in ev:
@@ -220,14 +223,14 @@ def _require_reach_of_tight_ends(task, T_ref_path: np.ndarray, clear: ClearanceE
                 "off its mesh's origin (give [demo] T_body_object), or the recording is of another motion")
 
 
-def _require_passage(task, ratios: np.ndarray, segments, free_level: float) -> None:
+def _require_passage(task, ratios: np.ndarray, segments, epsilon: float) -> None:
     """A demonstration that never takes the object through a narrow place has nothing to guide: stop now,
     with the ratios, instead of planning without guidance to the time limit."""
-    if any(float(np.mean(ratios[s:e])) <= free_level for s, e in segments):
+    if not all(_is_free(ratios, s, e, epsilon) for s, e in segments):
         return
     raise LearningError(
         f"{task.name}: no narrow passage in the demonstration: the feasible-sample ratio of every segment is "
-        f"above {free_level:.2f} (ratios {float(ratios.min()):.2f}-{float(ratios.max()):.2f} over "
+        f"above {1.0 - epsilon:.2f} (ratios {float(ratios.min()):.2f}-{float(ratios.max()):.2f} over "
         f"{len(ratios)} poses; a passage shows as ratios well below 1). Check that the demonstration goes "
         "through the passage, and the reference body's pose and the pivots (show_task.py draws the path on the "
         "geometry)")

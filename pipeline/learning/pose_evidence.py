@@ -55,12 +55,11 @@ class BoundEvidence:
         return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in asdict(self).items()}
 
 
-def narrow_mask(n: int, guiding_ref) -> np.ndarray:
-    """(n,) True at the demonstrated poses of the guided segments (those with a guiding TSR)."""
+def narrow_mask(n: int, spans) -> np.ndarray:
+    """(n,) True at the demonstrated poses of the guided segments, given as ``(start, end)`` spans."""
     m = np.zeros(n, dtype=bool)
-    for (s, e), t in guiding_ref:
-        if t is not None:
-            m[s:min(e, n)] = True
+    for s, e in spans:
+        m[s:min(e, n)] = True
     return m
 
 

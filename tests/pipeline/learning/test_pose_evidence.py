@@ -45,5 +45,5 @@ def test_a_hole_needs_the_tilt_bounds_in_the_passage_and_nothing_needs_the_spin(
 def test_an_unbounded_constraint_has_no_evidence_and_the_mask_follows_the_guided_segments():
     free = TSR(np.eye(4), np.eye(4), np.array([[-np.inf, np.inf]] * 6))
     assert pose_evidence(lambda T: False, np.tile(np.eye(4), (5, 1, 1)), free, np.ones(5, bool)) == ()
-    m = narrow_mask(10, [((0, 3), object()), ((3, 7), None), ((7, 10), object())])
+    m = narrow_mask(10, [(0, 3), (7, 10)])
     assert m.tolist() == [True] * 3 + [False] * 4 + [True] * 3
